@@ -1,0 +1,80 @@
+"""Task configuration, legged_gym style: one nested class per concern; a robot/task subclasses
+and overrides only what differs. Joint gains, torque limits and joint ranges live in the MJCF
+(position actuators), not here: the model is their one source."""
+from ...utils.config import BaseConfig
+
+
+class LeggedRobotCfg(BaseConfig):
+    class env:
+        num_envs = 4096
+        num_actions = None              # = number of actuators of the model (checked)
+        episode_length_s = 10.0         # 1000 control steps at 100 Hz (paper §3.4 termination)
+        send_timeouts = True            # time-outs are bootstrapped by PPO
+        env_spacing = 0.0               # worlds are independent in MuJoCo Warp: no spacing needed
+
+    class asset:
+        scene = None                    # MJCF scene under resources/robots/
+        joint_names = []                # the documented actuator order (checked against the model)
+        foot_sites = []
+        imu_site = "imu"
+        base_body = None
+
+    class init_state:
+        default_joint_angles = {}       # joint name -> rad; a_ff of "no feedforward"
+        base_height = None              # m, base origin above the ground at the default pose
+
+    class control:
+        control_dt = 0.01               # 100 Hz (paper §4.1)
+        k_b_deg = {}                    # joint-name substring -> k_b (paper Table key_parameters), degrees
+        feedforward = "slip"            # slip | oscillator | none  (none: RL-only PPO baseline)
+
+    class commands:
+        jump_distance = (0.2, 0.2)      # m per jump, U[lo, hi] sampled at each jump
+
+    class slip:
+        # point mass and the six states' parameters, indexed by state + 1 (states -1, 0, 1, 2, 3, 4)
+        mass = None
+        gravity = 9.81
+        stand_height = None             # CoM above the foot site at the default pose (m)
+        stiffness = []                  # N/m
+        damping = []                    # N s/m
+        push_extension = None
+        compress_min = None
+        takeoff_extension = None
+        landing_lead_s = None
+        settle_pos = None
+        settle_vel = None
+        substeps = 10
+        lean_max = None
+        calibration_points = 25
+        oscillator_period_s = None      # "w/o FSM" ablation
+        oscillator_com_amplitude = None
+        oscillator_leg_amplitude = None
+
+    class ik:
+        kind = None                     # biped | quadruped
+        thigh_length = None
+        shank_length = None
+        hip_pos = []                    # per leg, hip (pitch or abduction) axis in the base frame
+        sole_offset = 0.0               # biped: foot site below the ankle axis
+        thigh_offset = []               # quadruped: signed lateral thigh offset per leg
+        joints = []                     # per leg, the joint names the IK sets, in its output order
+
+    class sim:
+        dt = 0.005                      # physics step (s); decimation = control_dt / dt
+        backend = "auto"                # auto | warp | mujoco
+
+
+class LeggedRobotCfgPPO(BaseConfig):
+    seed = 1
+    runner_class_name = "OnPolicyRunner"
+
+    class runner:
+        experiment_name = "legged_srl"
+        run_name = ""
+        max_iterations = 1500
+        num_steps_per_env = 24
+        save_interval = 100
+        resume = False
+        load_run = -1
+        checkpoint = -1

@@ -1,0 +1,62 @@
+"""Unitree Go2 jump tasks (fixed 0.3 m; random U[0, 0.5] m; onto a 0.35 m box)."""
+from ..base.legged_robot_config import LeggedRobotCfg, LeggedRobotCfgPPO
+
+LEGS = ("FL", "FR", "RL", "RR")
+LEG_JOINTS = ("hip", "thigh", "calf")
+
+
+class Go2JumpCfg(LeggedRobotCfg):
+    class env(LeggedRobotCfg.env):
+        num_actions = 12
+
+    class asset(LeggedRobotCfg.asset):
+        scene = "go2/scene_flat.xml"
+        joint_names = [f"{leg}_{j}" for leg in LEGS for j in LEG_JOINTS]
+        foot_sites = [f"{leg}_foot" for leg in LEGS]
+        base_body = "base"
+
+    class init_state(LeggedRobotCfg.init_state):
+        default_joint_angles = {**{f"{leg}_hip": 0.0 for leg in LEGS},
+                                **{f"{leg}_thigh": 0.8 for leg in LEGS},
+                                **{f"{leg}_calf": -1.5 for leg in LEGS}}
+        base_height = 0.3333            # foot centres 0.3113 m below the base + foot radius 0.022 m
+
+    class control(LeggedRobotCfg.control):
+        k_b_deg = {"hip": 10.0, "thigh": 30.0, "calf": 60.0}   # paper: 10 / 30 / 60 hip / thigh / knee
+
+    class commands(LeggedRobotCfg.commands):
+        jump_distance = (0.3, 0.3)
+
+    class slip(LeggedRobotCfg.slip):
+        mass = 15.0
+        stand_height = 0.29             # CoM 0.29 m above the foot centres at the default pose
+        stiffness = [2500.0, 2800.0, 2900.0, 0.0, 2500.0, 2500.0]
+        damping = [380.0, 30.0, 30.0, 0.0, 320.0, 380.0]
+        push_extension = 0.10
+        compress_min = 0.04
+        takeoff_extension = 0.07
+        landing_lead_s = 0.08
+        settle_pos = 0.001
+        settle_vel = 0.05
+        lean_max = 0.04
+        oscillator_period_s = 1.5
+        oscillator_com_amplitude = 0.09
+        oscillator_leg_amplitude = 0.05
+
+    class ik(LeggedRobotCfg.ik):
+        kind = "quadruped"
+        thigh_length = 0.213
+        shank_length = 0.213
+        hip_pos = [[0.1934, 0.0465, 0.0], [0.1934, -0.0465, 0.0], [-0.1934, 0.0465, 0.0], [-0.1934, -0.0465, 0.0]]
+        thigh_offset = [0.0955, -0.0955, 0.0955, -0.0955]
+        joints = [[f"{leg}_{j}" for j in LEG_JOINTS] for leg in LEGS]
+
+
+class Go2JumpRandomCfg(Go2JumpCfg):
+    class commands(Go2JumpCfg.commands):
+        jump_distance = (0.0, 0.5)
+
+
+class Go2JumpCfgPPO(LeggedRobotCfgPPO):
+    class runner(LeggedRobotCfgPPO.runner):
+        experiment_name = "go2_jump"

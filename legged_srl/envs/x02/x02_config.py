@@ -1,0 +1,63 @@
+"""X02-lite jump tasks (paper §4: fixed 0.2 m per jump; random U[0, 0.3] m)."""
+from ..base.legged_robot_config import LeggedRobotCfg, LeggedRobotCfgPPO
+
+LEGS = ("left", "right")
+LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch")
+
+
+class X02JumpCfg(LeggedRobotCfg):
+    class env(LeggedRobotCfg.env):
+        num_actions = 10
+
+    class asset(LeggedRobotCfg.asset):
+        scene = "x02_lite/scene_flat.xml"
+        joint_names = [f"{leg}_{j}" for leg in LEGS for j in LEG_JOINTS]
+        foot_sites = ["left_foot", "right_foot"]
+        base_body = "pelvis"
+
+    class init_state(LeggedRobotCfg.init_state):
+        # knees bent 0.7 rad, sole flat: the IK of the stand pose
+        default_joint_angles = {**{f"{leg}_hip_pitch": -0.35 for leg in LEGS},
+                                **{f"{leg}_knee": 0.7 for leg in LEGS},
+                                **{f"{leg}_ankle_pitch": -0.35 for leg in LEGS}}
+        base_height = 0.8076
+
+    class control(LeggedRobotCfg.control):
+        k_b_deg = {"": 30.0}            # paper: 30 for the biped (every joint)
+
+    class commands(LeggedRobotCfg.commands):
+        jump_distance = (0.2, 0.2)
+
+    class slip(LeggedRobotCfg.slip):
+        mass = 28.0
+        stand_height = 0.82             # CoM 0.82 m above the soles at the default pose
+        stiffness = [4000.0, 4500.0, 6500.0, 0.0, 5000.0, 4000.0]
+        damping = [650.0, 60.0, 60.0, 0.0, 600.0, 650.0]
+        push_extension = 0.06           # state 1 rest length beyond L_0 (m)
+        compress_min = 0.05             # state 0 -> 1 needs at least this compression (m)
+        takeoff_extension = 0.03        # state 1 -> 2 at this extension (m): the leg is nearly straight
+        landing_lead_s = 0.1            # foot lands ahead of the CoM by this times v_x (s)
+        settle_pos = 0.003
+        settle_vel = 0.05
+        lean_max = 0.12
+        oscillator_period_s = 1.55      # the FSM's cycle at 0.2 m
+        oscillator_com_amplitude = 0.07
+        oscillator_leg_amplitude = 0.06
+
+    class ik(LeggedRobotCfg.ik):
+        kind = "biped"
+        thigh_length = 0.35
+        shank_length = 0.35
+        hip_pos = [[0.0, 0.1, -0.09], [0.0, -0.1, -0.09]]
+        sole_offset = 0.06
+        joints = [[f"{leg}_hip_pitch", f"{leg}_knee", f"{leg}_ankle_pitch"] for leg in LEGS]
+
+
+class X02JumpRandomCfg(X02JumpCfg):
+    class commands(X02JumpCfg.commands):
+        jump_distance = (0.0, 0.3)
+
+
+class X02JumpCfgPPO(LeggedRobotCfgPPO):
+    class runner(LeggedRobotCfgPPO.runner):
+        experiment_name = "x02_jump"

@@ -1,0 +1,59 @@
+"""Loading a task's MJCF and reading the robot facts (gains, limits, names) off it.
+
+The model is the one source of joint names and order, PD gains, torque limits and joint ranges;
+everything downstream (the env, the ONNX metadata, the deploy runtime) reads them from here."""
+import os
+
+import mujoco
+import numpy as np
+
+from .. import ROBOTS_DIR
+
+
+def load_model(cfg, scene=None):
+    """MjModel of a task config's scene, its actuator order checked against ``asset.joint_names``."""
+    path = os.path.join(ROBOTS_DIR, scene or cfg.asset.scene)
+    if not os.path.isfile(path):
+        raise FileNotFoundError(f"asset.scene: no MJCF at {path}")
+    model = mujoco.MjModel.from_xml_path(path)
+    model.opt.timestep = float(cfg.sim.dt)
+    names = [model.actuator(i).name for i in range(model.nu)]
+    if names != list(cfg.asset.joint_names):
+        raise ValueError(f"{path}: actuators {names} do not match asset.joint_names {list(cfg.asset.joint_names)}")
+    for i in range(model.nu):
+        j = model.actuator_trnid[i, 0]
+        if model.joint(j).name != names[i] and model.joint(j).name != names[i] + "_joint":
+            raise ValueError(f"{path}: actuator {names[i]} drives joint {model.joint(j).name}")
+    return model
+
+
+def joint_qpos_adr(model):
+    """qpos / qvel addresses of the actuated joints, in actuator order."""
+    jids = model.actuator_trnid[:, 0]
+    return model.jnt_qposadr[jids].copy(), model.jnt_dofadr[jids].copy()
+
+
+def default_qpos(model, cfg):
+    """qpos of the default standing pose: base at ``init_state.base_height``, level, joints at default."""
+    q = model.qpos0.copy()
+    q[0:3] = [0.0, 0.0, float(cfg.init_state.base_height)]
+    q[3:7] = [1.0, 0.0, 0.0, 0.0]
+    qadr, _ = joint_qpos_adr(model)
+    for i, name in enumerate(cfg.asset.joint_names):
+        q[qadr[i]] = cfg.init_state.default_joint_angles.get(name, 0.0)
+    return q
+
+
+def model_facts(model, cfg):
+    """The robot facts a policy bundle carries: names, default angles, gains, limits."""
+    jids = model.actuator_trnid[:, 0]
+    return {
+        "joint_names": list(cfg.asset.joint_names),
+        "default_joint_pos": [float(cfg.init_state.default_joint_angles.get(n, 0.0)) for n in cfg.asset.joint_names],
+        "kp": model.actuator_gainprm[:, 0].tolist(),
+        "kd": (-model.actuator_biasprm[:, 2]).tolist(),
+        "torque_limit": model.actuator_forcerange[:, 1].tolist(),
+        "joint_lower": model.jnt_range[jids, 0].tolist(),
+        "joint_upper": model.jnt_range[jids, 1].tolist(),
+        "total_mass": float(model.body_subtreemass[1]),
+    }

@@ -1,0 +1,49 @@
+"""legged_gym-style nested config classes: helpers to turn them into dicts and back."""
+import inspect
+
+
+def class_to_dict(obj):
+    """Nested config class (or instance) -> plain dict (what gets saved as the resolved config)."""
+    if not hasattr(obj, "__dict__") and not inspect.isclass(obj):
+        return obj
+    out = {}
+    for key in dir(obj):
+        if key.startswith("_"):
+            continue
+        val = getattr(obj, key)
+        if callable(val) and not inspect.isclass(val):
+            continue
+        if inspect.isclass(val):
+            out[key] = class_to_dict(val)
+        elif isinstance(val, (list, tuple)):
+            out[key] = [class_to_dict(v) if inspect.isclass(v) else v for v in val]
+        else:
+            out[key] = val
+    return out
+
+
+def update_class_from_dict(obj, d):
+    for key, val in d.items():
+        attr = getattr(obj, key, None)
+        if inspect.isclass(attr) and isinstance(val, dict):
+            update_class_from_dict(attr, val)
+        else:
+            setattr(obj, key, val)
+
+
+class BaseConfig:
+    """Instantiating a config instantiates its nested classes, so a task's copy can be edited freely."""
+
+    def __init__(self):
+        self._init_members(self)
+
+    @staticmethod
+    def _init_members(obj):
+        for key in dir(obj):
+            if key.startswith("__"):
+                continue
+            var = getattr(obj, key)
+            if inspect.isclass(var):
+                inst = var()
+                setattr(obj, key, inst)
+                BaseConfig._init_members(inst)

@@ -1,0 +1,37 @@
+"""Task registry (legged_gym pattern): a task name -> (env class, env cfg, train cfg)."""
+
+
+class TaskRegistry:
+    def __init__(self):
+        self.tasks = {}
+
+    def register(self, name, env_class, env_cfg, train_cfg):
+        self.tasks[name] = (env_class, env_cfg, train_cfg)
+
+    def names(self):
+        _load_tasks()
+        return sorted(self.tasks)
+
+    def _lookup(self, name, parser=None):
+        _load_tasks()
+        if name not in self.tasks:
+            msg = f"unknown task {name!r}; accepted: {', '.join(sorted(self.tasks))}"
+            if parser is not None:
+                parser.error(msg)  # one line on stderr, exit code 2
+            raise KeyError(msg)
+        return self.tasks[name]
+
+    def get_cfgs(self, name, parser=None):
+        """Fresh (env_cfg, train_cfg) instances of a task."""
+        _, env_cfg, train_cfg = self._lookup(name, parser)
+        return env_cfg(), train_cfg()
+
+    def get_env_class(self, name, parser=None):
+        return self._lookup(name, parser)[0]
+
+
+task_registry = TaskRegistry()
+
+
+def _load_tasks():
+    from .. import envs  # noqa: F401  (registers the tasks)

@@ -1,0 +1,172 @@
+"""SLIP six-state FSM (paper §3.2), the oscillator ablation and the feedforward."""
+import numpy as np
+import pytest
+import torch
+
+from legged_srl.slip import CosineOscillator, SlipFSM
+from legged_srl.slip.feedforward import make_feedforward
+from legged_srl.slip.fsm import FLIGHT, INIT, RECOVERY
+
+DT = 0.01
+
+
+def params(cfg):
+    return {k: getattr(cfg.slip, k) for k in dir(cfg.slip) if not k.startswith("_")}
+
+
+def run(fsm, seconds):
+    states, forces, jumps = [], [], []
+    for _ in range(int(seconds / DT)):
+        j = fsm.jumps.copy() if isinstance(fsm.jumps, np.ndarray) else fsm.jumps.clone()
+        fsm.step(DT)
+        states.append(fsm.state.copy() if isinstance(fsm.state, np.ndarray) else fsm.state.clone())
+        forces.append(fsm.force())
+        done = fsm.jumps > j
+        jumps.append((done, fsm.last_distance.copy() if isinstance(fsm.last_distance, np.ndarray) else fsm.last_distance.clone()))
+    return states, forces, jumps
+
+
+def test_state_order_every_cycle(robot_cfg):
+    fsm = SlipFSM(robot_cfg.slip, 1, robot_cfg.commands.jump_distance, backend="numpy")
+    states, _, _ = run(fsm, 10.0)
+    seq = [int(states[0][0])]
+    for s in states[1:]:
+        if int(s[0]) != seq[-1]:
+            seq.append(int(s[0]))
+    cycle = [-1, 0, 1, 2, 3, 4]
+    start = seq.index(0) - 1 if seq[0] != -1 else 0
+    expected = [cycle[(i + cycle.index(seq[start])) % 6] for i in range(len(seq) - start)]
+    assert seq[start:] == expected
+    assert seq.count(2) >= 4, f"only {seq.count(2)} flights in 10 s"
+
+
+def test_no_force_in_flight(robot_cfg):
+    fsm = SlipFSM(robot_cfg.slip, 4, robot_cfg.commands.jump_distance, backend="numpy")
+    states, forces, _ = run(fsm, 5.0)
+    seen = 0
+    for s, f in zip(states, forces):
+        fl = s == FLIGHT
+        seen += fl.sum()
+        assert np.all(f[fl] == 0)
+    assert seen > 0
+
+
+def test_force_is_paper_equation(robot_cfg):
+    """F_i = -k_i dL n - c_i v_m (states 0, 1, 3); the vector form for -1 and 4 (module docstring)."""
+    p = params(robot_cfg)
+    fsm = SlipFSM(robot_cfg.slip, 6, backend="numpy")
+    rng = np.random.default_rng(0)
+    fsm.state = np.array([-1, 0, 1, 2, 3, 4])
+    fsm.p_m = rng.normal(size=(6, 2)) * 0.05 + [0, p["stand_height"]]
+    fsm.p_f = rng.normal(size=(6, 2)) * 0.05
+    fsm.v_m = rng.normal(size=(6, 2))
+    fsm.rest_len = rng.uniform(0.2, 0.9, size=6)
+    fsm.r_target = rng.normal(size=(6, 2)) * 0.05 + [0, p["stand_height"]]
+    f = fsm.force()
+    for i, s in enumerate(fsm.state):
+        k, c = p["stiffness"][s + 1], p["damping"][s + 1]
+        leg = fsm.p_m[i] - fsm.p_f[i]
+        if s in (0, 1, 3):
+            L = np.linalg.norm(leg)
+            expect = -k * (L - fsm.rest_len[i]) * leg / L - c * fsm.v_m[i]
+        elif s in (INIT, RECOVERY):
+            expect = -k * (leg - fsm.r_target[i]) - c * fsm.v_m[i] + [0, p["mass"] * p["gravity"]]
+        else:
+            expect = np.zeros(2)
+        np.testing.assert_allclose(f[i], expect, rtol=1e-12, atol=1e-12)
+
+
+DISTANCES = {"x02": (0.1, 0.2, 0.3), "go2": (0.1, 0.3, 0.5)}
+
+
+@pytest.mark.parametrize("robot", sorted(DISTANCES))
+def test_reference_reaches_commanded_distance(robot):
+    from tests.conftest import ROBOTS
+
+    cfg = ROBOTS[robot]()
+    calib = SlipFSM.calibrate(params(cfg))
+    for d in DISTANCES[robot]:
+        fsm = SlipFSM(cfg.slip, 1, (d, d), backend="numpy", calibration=calib)
+        _, _, jumps = run(fsm, 10.0)
+        got = [float(dist[0]) for done, dist in jumps if done[0]]
+        assert len(got) >= 4
+        assert np.all(np.abs(np.array(got) - d) <= 0.05 * d), (d, got)
+        assert 0.05 < fsm.last_apex[0] < 0.4, "implausible apex height"
+
+
+def test_batched_envs_are_independent(robot_cfg):
+    """Two envs with different commands each match their own single-env run (float64)."""
+    calib = SlipFSM.calibrate(params(robot_cfg))
+    lo, hi = 0.05, 0.25
+    both = SlipFSM(robot_cfg.slip, 2, (lo, hi), backend="numpy", calibration=calib, seed=3)
+    both.command = np.array([lo, hi])
+    both.lean = both._lean_of(both.command)
+    both.r_target[:, 0] = both.lean
+    singles = []
+    for d in (lo, hi):
+        s = SlipFSM(robot_cfg.slip, 1, (d, d), backend="numpy", calibration=calib)
+        singles.append(s)
+    for _ in range(150):  # up to the first re-sampled command
+        both.step(DT)
+        for s in singles:
+            s.step(DT)
+        if int(both.jumps.max()) >= 1:
+            break
+        for i, s in enumerate(singles):
+            np.testing.assert_allclose(both.p_m[i], s.p_m[0], atol=1e-9)
+            assert int(both.state[i]) == int(s.state[0])
+    assert np.abs(both.p_m[0] - both.p_m[1]).max() > 0.01
+
+
+def test_random_commands_per_jump(robot_cfg):
+    fsm = SlipFSM(robot_cfg.slip, 64, (0.0, 0.3), backend="torch", seed=1)
+    first = fsm.command.clone()
+    assert first.std() > 0.05
+    for _ in range(300):
+        fsm.step(DT)
+    changed = fsm.command != first
+    assert changed[fsm.jumps >= 1].all()
+
+
+@pytest.mark.parametrize("name,value,match", [
+    ("stiffness", [-1.0, 1, 1, 0, 1, 1], r"slip.stiffness\[state -1\]"),
+    ("damping", [1, 1, 1, 5.0, 1, 1], "state 2"),
+    ("stiffness", [1, 1, 1], "one value per state"),
+    ("mass", 0.0, "slip.mass"),
+])
+def test_bad_config_raises(robot_cfg, name, value, match):
+    p = params(robot_cfg)
+    p[name] = value
+    with pytest.raises(ValueError, match=match):
+        SlipFSM(p, 1, backend="numpy")
+
+
+def test_out_of_reach_command_raises(robot_cfg):
+    with pytest.raises(ValueError, match="reach"):
+        SlipFSM(robot_cfg.slip, 1, (0.0, 5.0), backend="numpy")
+
+
+def test_oscillator_same_interface(robot_cfg):
+    osc = CosineOscillator(robot_cfg.slip, 3, robot_cfg.commands.jump_distance, backend="numpy")
+    zs = []
+    for _ in range(int(3 * robot_cfg.slip.oscillator_period_s / DT)):
+        t = osc.step(DT)
+        zs.append(t.com_pos[0, 1])
+    assert int(osc.jumps[0]) in (2, 3)
+    assert osc.last_distance[0] == pytest.approx(robot_cfg.commands.jump_distance[0])
+    assert max(zs) - min(zs) == pytest.approx(2 * robot_cfg.slip.oscillator_com_amplitude, rel=0.05)
+
+
+@pytest.mark.parametrize("kind", ["slip", "oscillator"])
+def test_feedforward_stand_pose_is_default(robot_cfg, kind):
+    """At the stand pose the feedforward gives the default joint angles; numpy == torch."""
+    robot_cfg.control.feedforward = kind
+    ff_np = make_feedforward(robot_cfg, 2, backend="numpy")
+    ff_t = make_feedforward(robot_cfg, 2, backend="torch")
+    t = ff_np.gen.targets()
+    stand = type(t)(t.com_pos * 0 + [0, robot_cfg.slip.stand_height], t.com_vel, t.foot_pos * 0, t.state, t.stand_offset)
+    np.testing.assert_allclose(ff_np.joint_targets(stand), np.tile(ff_np.default, (2, 1)), atol=1e-9)
+    for _ in range(50):
+        _, a_np = ff_np.step(DT)
+        _, a_t = ff_t.step(DT)
+    np.testing.assert_allclose(a_t.numpy(), a_np, atol=1e-4)
