@@ -60,6 +60,25 @@ class LeggedRobotCfg(BaseConfig):
         thigh_offset = []               # quadruped: signed lateral thigh offset per leg
         joints = []                     # per leg, the joint names the IK sets, in its output order
 
+    class domain_rand:
+        # paper Table domain_rand_params; see legged_srl/sim/domain_rand.py for how each row is applied
+        enabled = True
+        base_mass_delta_kg = (-3.0, 3.0)
+        com_offset_m = (-0.15, 0.15)    # scaled per robot (subclasses)
+        friction = (0.5, 1.5)
+        restitution = (0.2, 1.0)
+        min_dampratio = 0.2             # e above ~0.53 is floored here: a near-undamped contact chatters at dt 5 ms
+        push_interval_s = 4.0
+        push_vel_xy = 0.5               # m/s, magnitude up to
+        push_ang_vel = 0.4              # rad/s, magnitude up to
+        motor_strength = (0.9, 1.2)
+        motor_offset_rad = (-0.05, 0.05)
+        kp_scale = (0.8, 1.3)
+        kd_scale = (0.5, 1.5)
+        gravity_interval_s = 7.0
+        gravity_duration_s = 1.0
+        gravity_delta = 0.5             # m/s^2 per axis
+
     class sim:
         dt = 0.005                      # physics step (s); decimation = control_dt / dt
         backend = "auto"                # auto | warp | mujoco

@@ -43,6 +43,9 @@ class Go2JumpCfg(LeggedRobotCfg):
         oscillator_com_amplitude = 0.09
         oscillator_leg_amplitude = 0.05
 
+    class domain_rand(LeggedRobotCfg.domain_rand):
+        com_offset_m = (-0.03, 0.03)     # paper +-0.15 m, scaled: a larger shift moves the Go2 CoM (0.39 m hip span) off its stance
+
     class ik(LeggedRobotCfg.ik):
         kind = "quadruped"
         thigh_length = 0.213

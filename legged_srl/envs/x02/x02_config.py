@@ -44,6 +44,9 @@ class X02JumpCfg(LeggedRobotCfg):
         oscillator_com_amplitude = 0.07
         oscillator_leg_amplitude = 0.06
 
+    class domain_rand(LeggedRobotCfg.domain_rand):
+        com_offset_m = (-0.05, 0.05)     # paper +-0.15 m, scaled: the X02 pelvis is 0.16 m deep: +-0.05 m keeps the CoM over the 0.22 m feet
+
     class ik(LeggedRobotCfg.ik):
         kind = "biped"
         thigh_length = 0.35

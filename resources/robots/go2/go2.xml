@@ -144,5 +144,11 @@
     <gyro name="imu_gyro" site="imu"/>
     <accelerometer name="imu_acc" site="imu"/>
     <velocimeter name="imu_linvel" site="imu"/>
+    <subtreecom name="com_pos" body="base"/>
+    <subtreelinvel name="com_vel" body="base"/>
+    <framepos name="FL_foot_pos" objtype="site" objname="FL_foot"/>
+    <framepos name="FR_foot_pos" objtype="site" objname="FR_foot"/>
+    <framepos name="RL_foot_pos" objtype="site" objname="RL_foot"/>
+    <framepos name="RR_foot_pos" objtype="site" objname="RR_foot"/>
   </sensor>
 </mujoco>

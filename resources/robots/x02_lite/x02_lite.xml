@@ -145,5 +145,9 @@
     <gyro name="imu_gyro" site="imu"/>
     <accelerometer name="imu_acc" site="imu"/>
     <velocimeter name="imu_linvel" site="imu"/>
+    <subtreecom name="com_pos" body="pelvis"/>
+    <subtreelinvel name="com_vel" body="pelvis"/>
+    <framepos name="left_foot_pos" objtype="site" objname="left_foot"/>
+    <framepos name="right_foot_pos" objtype="site" objname="right_foot"/>
   </sensor>
 </mujoco>

@@ -1,0 +1,73 @@
+"""The simulator interface the env talks to (both backends implement it).
+
+State is read as torch tensors of shape (num_envs, ...): ``qpos``, ``qvel``, ``sensordata``
+(MuJoCo layouts). Controls are the position-actuator targets (the joint PD's set points).
+Domain randomization writes per-world model fields (``write_field``) that were allocated up front,
+so randomizing never rebuilds or re-captures anything.
+"""
+import numpy as np
+import torch
+
+# Model fields the domain randomization writes per world (legged_srl/sim/domain_rand.py).
+DR_FIELDS = ("body_mass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
+             "actuator_biasprm", "actuator_forcerange")
+GRAVITY_FIELD = "gravity"  # model.opt.gravity
+
+
+class Sim:
+    num_envs: int
+    device: torch.device
+    model = None          # the host mujoco.MjModel
+    decimation: int
+
+    def __init__(self, model, num_envs, decimation):
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        if decimation < 1:
+            raise ValueError(f"decimation must be >= 1, got {decimation}")
+        self.model = model
+        self.num_envs = int(num_envs)
+        self.decimation = int(decimation)
+        self._sensor_slices = {}
+        for i in range(model.nsensor):
+            s = model.sensor(i)
+            self._sensor_slices[s.name] = slice(int(model.sensor_adr[i]), int(model.sensor_adr[i] + model.sensor_dim[i]))
+
+    # --- to implement -------------------------------------------------------------------------
+    @property
+    def qpos(self) -> torch.Tensor: raise NotImplementedError
+    @property
+    def qvel(self) -> torch.Tensor: raise NotImplementedError
+    @property
+    def sensordata(self) -> torch.Tensor: raise NotImplementedError
+    def set_ctrl(self, ctrl: torch.Tensor): raise NotImplementedError
+    def step(self): raise NotImplementedError
+    def reset(self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor): raise NotImplementedError
+    def set_qvel(self, env_ids: torch.Tensor, qvel: torch.Tensor): raise NotImplementedError
+    def write_field(self, name: str, env_ids: torch.Tensor, values: torch.Tensor): raise NotImplementedError
+
+    # --- shared --------------------------------------------------------------------------------
+    def sensor(self, name):
+        """(N, dim) view of one sensor's data."""
+        if name not in self._sensor_slices:
+            raise KeyError(f"no sensor {name!r} in the model; sensors: {sorted(self._sensor_slices)}")
+        return self.sensordata[:, self._sensor_slices[name]]
+
+    def nominal(self, name):
+        """The model's own value of a field, as a torch tensor (float32)."""
+        src = self.model.opt.gravity if name == GRAVITY_FIELD else getattr(self.model, name)
+        return torch.as_tensor(np.array(src), dtype=torch.float32, device=self.device)
+
+    def check_overflow(self):
+        """Raise nothing, return a message if contacts or constraints overflowed since the last call."""
+        return None
+
+
+def as_index(env_ids, n, device):
+    """env_ids (None, indices or a bool mask) -> a long index tensor."""
+    if env_ids is None:
+        return torch.arange(n, device=device)
+    env_ids = torch.as_tensor(env_ids, device=device)
+    if env_ids.dtype == torch.bool:
+        return env_ids.nonzero(as_tuple=False).flatten()
+    return env_ids.long()

@@ -1,0 +1,157 @@
+"""WarpSim: MuJoCo Warp, one model with nworld = num_envs.
+
+- The ``decimation`` physics substeps are captured once in a CUDA graph and replayed each step.
+- State is read through zero-copy torch views (``wp.to_torch``). Torch is switched to Warp's
+  stream, so torch writes and graph replays are ordered without host syncs.
+- The fields the domain randomization writes are allocated per world up front
+  (``put_model(..., batch_sizes=...)``) and written in place: randomizing never re-captures.
+- Contact / constraint overflow is checked on the device every step and reported by
+  ``check_overflow`` (a warning naming the sizes to raise), never dropped silently.
+- On Warp's CPU device the same code runs with plain launches (no graph), for tests.
+"""
+import warnings
+
+import mujoco
+import numpy as np
+import torch
+import warp as wp
+
+import mujoco_warp as mjw
+
+from .base import DR_FIELDS, GRAVITY_FIELD, Sim, as_index
+
+
+class WarpSim(Sim):
+    def __init__(self, model, num_envs, decimation, device="cuda:0", nconmax=None, njmax=None,
+                 batch_fields=DR_FIELDS, use_graph=None):
+        super().__init__(model, num_envs, decimation)
+        wp.init()
+        self.wp_device = wp.get_device(str(device))
+        self.device = torch.device("cuda", self.wp_device.ordinal) if self.wp_device.is_cuda else torch.device("cpu")
+        n = self.num_envs
+        # contacts per world: the feet (and a few more) touching the ground at once
+        self.nconmax = int(nconmax or 4 * max(4, len([g for g in range(model.ngeom) if model.geom_conaffinity[g]])))
+        self.njmax = int(njmax or 4 * self.nconmax + 2 * model.nv)
+        with wp.ScopedDevice(self.wp_device):
+            self.m = mjw.put_model(model, batch_sizes={f: n for f in batch_fields})
+            self.m.opt.warn_overflow = 0  # we check and report ourselves (check_overflow)
+            self.d = mjw.make_data(model, nworld=n, nconmax=self.nconmax, njmax=self.njmax)
+            # gravity per world too (kernels index opt.gravity[worldid % len])
+            self._gravity = wp.array(np.tile(model.opt.gravity, (n, 1)).astype(np.float32), dtype=wp.vec3)
+            self.m.opt.gravity = self._gravity
+            self.stream = wp.get_stream() if self.wp_device.is_cuda else None
+        if self.stream is not None:
+            torch.cuda.set_stream(wp.stream_to_torch(self.stream))
+        self._qpos = wp.to_torch(self.d.qpos)
+        self._qvel = wp.to_torch(self.d.qvel)
+        self._ctrl = wp.to_torch(self.d.ctrl)
+        self._sens = wp.to_torch(self.d.sensordata)
+        self._nacon = wp.to_torch(self.d.nacon)
+        self._ncollision = wp.to_torch(self.d.ncollision)
+        self._nefc = wp.to_torch(self.d.nefc)
+        self._overflow = torch.zeros(3, dtype=torch.int32, device=self.device)  # max nacon, ncollision, nefc seen
+        self._reset_mask = torch.zeros(n, dtype=torch.bool, device=self.device)
+        self._wp_reset_mask = wp.from_torch(self._reset_mask)
+        self.use_graph = self.wp_device.is_cuda if use_graph is None else use_graph
+        self._graph = None
+        self._fwd_graph = None
+
+    # --- state --------------------------------------------------------------------------------
+    @property
+    def qpos(self):
+        return self._qpos
+
+    @property
+    def qvel(self):
+        return self._qvel
+
+    @property
+    def sensordata(self):
+        return self._sens
+
+    def set_ctrl(self, ctrl):
+        self._ctrl.copy_(ctrl)
+
+    # --- stepping -----------------------------------------------------------------------------
+    def _physics(self):
+        for _ in range(self.decimation):
+            mjw.step(self.m, self.d)
+
+    def _forward(self):
+        mjw.forward(self.m, self.d)
+
+    def _capture(self, fn):
+        with wp.ScopedDevice(self.wp_device):
+            fn()  # compile kernels / warm up outside the capture
+            with wp.ScopedCapture() as cap:
+                fn()
+        return cap.graph
+
+    def step(self):
+        with wp.ScopedDevice(self.wp_device):
+            if self.use_graph:
+                if self._graph is None:
+                    self._graph = self._capture(self._physics)
+                else:
+                    wp.capture_launch(self._graph)
+            else:
+                self._physics()
+        self._track_overflow()
+
+    def forward(self):
+        with wp.ScopedDevice(self.wp_device):
+            if self.use_graph:
+                if self._fwd_graph is None:
+                    self._fwd_graph = self._capture(self._forward)
+                else:
+                    wp.capture_launch(self._fwd_graph)
+            else:
+                self._forward()
+
+    def _track_overflow(self):
+        seen = torch.stack([self._nacon[0], self._ncollision[0], self._nefc.max()]).to(torch.int32)
+        torch.maximum(self._overflow, seen, out=self._overflow)
+
+    def check_overflow(self):
+        """One host read: a message if any world ran out of contact or constraint slots."""
+        nacon, ncol, nefc = (int(v) for v in self._overflow.tolist())
+        naconmax = self.d.naconmax
+        msgs = []
+        if nacon > naconmax or ncol > naconmax:
+            msgs.append(f"contacts: {max(nacon, ncol)} detected > naconmax {naconmax} "
+                        f"(raise nconmax above {self.nconmax} per world)")
+        if nefc > self.njmax:
+            msgs.append(f"constraints: {nefc} in a world > njmax {self.njmax} (raise njmax)")
+        self._overflow.zero_()
+        if msgs:
+            msg = "MuJoCo Warp overflow, contacts were dropped: " + "; ".join(msgs)
+            warnings.warn(msg, RuntimeWarning, stacklevel=2)
+            return msg
+        return None
+
+    # --- resets and writes --------------------------------------------------------------------
+    def reset(self, env_ids, qpos, qvel):
+        idx = as_index(env_ids, self.num_envs, self.device)
+        self._reset_mask.zero_()
+        self._reset_mask[idx] = True
+        with wp.ScopedDevice(self.wp_device):
+            mjw.reset_data(self.m, self.d, reset=self._wp_reset_mask)
+        self._qpos[idx] = qpos.to(self._qpos.dtype)
+        self._qvel[idx] = qvel.to(self._qvel.dtype)
+        self.forward()
+
+    def set_qvel(self, env_ids, qvel):
+        idx = as_index(env_ids, self.num_envs, self.device)
+        self._qvel[idx] = qvel.to(self._qvel.dtype)
+
+    def _field(self, name):
+        if name == GRAVITY_FIELD:
+            return wp.to_torch(self._gravity)
+        return wp.to_torch(getattr(self.m, name))
+
+    def write_field(self, name, env_ids, values):
+        idx = as_index(env_ids, self.num_envs, self.device)
+        t = self._field(name)
+        if t.shape[0] != self.num_envs:
+            raise ValueError(f"model field {name} is not allocated per world; add it to batch_fields")
+        t[idx] = values.to(t.dtype).reshape((len(idx),) + tuple(t.shape[1:]))

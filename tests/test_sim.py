@@ -1,0 +1,186 @@
+"""Simulation layer: backend parity, masked resets, domain randomization, overflow reporting."""
+import warnings
+
+import numpy as np
+import pytest
+import torch
+
+from legged_srl.sim import default_qpos, load_model
+from legged_srl.sim.domain_rand import DomainRandomizer, restitution_to_dampratio
+from legged_srl.sim.model import joint_qpos_adr
+from legged_srl.sim.mujoco_sim import MujocoSim
+from legged_srl.sim.warp_sim import WarpSim
+
+DEC = 2  # 0.005 s x 2 = 100 Hz control
+
+
+def start(cfg, sim):
+    m = sim.model
+    q0 = torch.tensor(default_qpos(m, cfg), dtype=torch.float32).repeat(sim.num_envs, 1)
+    sim.reset(None, q0, torch.zeros(sim.num_envs, m.nv))
+    qadr, _ = joint_qpos_adr(m)
+    return q0, qadr
+
+
+def wiggle(q0, qadr, k, n, nu):
+    phase = torch.arange(n)[:, None] + 0.3 * torch.arange(nu)[None]
+    return q0[:, qadr] + 0.15 * torch.sin(0.05 * k + phase)
+
+
+def test_backend_parity(robot_cfg):
+    """WarpSim on Warp's CPU device and MujocoSim agree after 1 s of the same controls."""
+    m = load_model(robot_cfg)
+    n = 3
+    sims = [MujocoSim(m, n, DEC), WarpSim(m, n, DEC, device="cpu")]
+    for s in sims:
+        q0, qadr = start(robot_cfg, s)
+    for k in range(100):
+        ctrl = wiggle(q0, qadr, k, n, m.nu)
+        for s in sims:
+            s.set_ctrl(ctrl)
+            s.step()
+    a, b = sims
+    assert (a.qpos[:, :3] - b.qpos[:, :3]).abs().max() < 0.01
+    assert (a.qpos[:, qadr] - b.qpos[:, qadr]).abs().max() < 0.02
+    assert (a.qpos[:, :3] - q0[:, :3]).abs().max() > 0.005, "nothing moved: the test would prove nothing"
+    assert b.check_overflow() is None
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "warp"])
+def test_subset_reset_leaves_others(robot_cfg, backend):
+    m = load_model(robot_cfg)
+    sim = MujocoSim(m, 4, DEC) if backend == "mujoco" else WarpSim(m, 4, DEC, device="cpu")
+    q0, qadr = start(robot_cfg, sim)
+    for k in range(20):
+        sim.set_ctrl(wiggle(q0, qadr, k, 4, m.nu))
+        sim.step()
+    before = sim.qpos.clone(), sim.qvel.clone(), sim.sensordata.clone()
+    ids = torch.tensor([1, 3])
+    sim.reset(ids, q0[ids], torch.zeros(2, m.nv))
+    keep = torch.tensor([0, 2])
+    assert torch.equal(sim.qpos[keep], before[0][keep])
+    assert torch.equal(sim.qvel[keep], before[1][keep])
+    if backend == "mujoco":
+        assert torch.equal(sim.sensordata[keep], before[2][keep])
+    # (MuJoCo Warp's forward after a reset runs on every world: their sensors are refreshed from
+    # their unchanged state, which moves them by the one-substep lag of mj_step's sensors.)
+    torch.testing.assert_close(sim.qpos[ids], q0[ids])
+    # the sensors of the reset worlds describe their new state
+    com = sim.sensor("com_pos")[ids]
+    assert (com[:, 2] - robot_cfg.init_state.base_height).abs().max() < 0.1
+
+
+def make_dr(cfg, sim, seed=0):
+    base = sim.model.body(cfg.asset.base_body).id
+    return DomainRandomizer(cfg.domain_rand, sim, base, cfg.control.control_dt, seed=seed)
+
+
+def test_dr_samples_in_table_ranges(robot_cfg):
+    m = load_model(robot_cfg)
+    sim = MujocoSim(m, 64, DEC)
+    dr = make_dr(robot_cfg, sim)
+    dr.sample(torch.arange(64))
+    c = robot_cfg.domain_rand
+    for name, rng in [("mass_delta", c.base_mass_delta_kg), ("com_offset", c.com_offset_m), ("friction", c.friction),
+                      ("restitution", c.restitution), ("motor_strength", c.motor_strength),
+                      ("motor_offset", c.motor_offset_rad), ("kp_scale", c.kp_scale), ("kd_scale", c.kd_scale)]:
+        v = getattr(dr, name)
+        assert v.min() >= rng[0] and v.max() <= rng[1], name
+        assert v.std() > 0.1 * (rng[1] - rng[0]) / np.sqrt(12), f"{name} does not vary across worlds"
+    base = m.body(robot_cfg.asset.base_body).id
+    masses = np.array([mm.body_mass[base] for mm in sim.models])
+    np.testing.assert_allclose(masses, m.body_mass[base] + dr.mass_delta.numpy(), rtol=1e-6)
+    kp = np.array([mm.actuator_gainprm[:, 0] for mm in sim.models])
+    np.testing.assert_allclose(kp, m.actuator_gainprm[:, 0] * (dr.kp_scale * dr.motor_strength).numpy(), rtol=1e-5)
+    assert [mm.geom_friction[0, 0] for mm in sim.models] == pytest.approx(dr.friction.tolist())
+
+
+def test_dr_same_on_both_backends(robot_cfg):
+    """The same draw lands in the same model fields on both backends."""
+    import warp as wp
+
+    m = load_model(robot_cfg)
+    a, b = MujocoSim(m, 8, DEC), WarpSim(m, 8, DEC, device="cpu")
+    for s in (a, b):
+        make_dr(robot_cfg, s, seed=5).sample(torch.arange(8))
+    for name in ("body_mass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
+                 "actuator_biasprm", "actuator_forcerange"):
+        cpu = np.stack([getattr(mm, name) for mm in a.models])
+        gpu = wp.to_torch(getattr(b.m, name)).numpy().reshape(cpu.shape)
+        np.testing.assert_allclose(gpu, cpu, rtol=1e-5, atol=1e-6, err_msg=name)
+        assert np.abs(cpu - cpu[:1]).max() > 0, f"{name} is the same in every world"
+
+
+def stand(cfg, sim, seconds):
+    q0, qadr = start(cfg, sim)
+    for _ in range(int(seconds / 0.01)):
+        sim.set_ctrl(q0[:, qadr])
+        sim.step()
+    return q0
+
+
+def test_heavier_base_sinks_more(robot_cfg):
+    m = load_model(robot_cfg)
+    sim = MujocoSim(m, 2, DEC)
+    dr = make_dr(robot_cfg, sim)
+    dr.mass_delta[:] = torch.tensor([-3.0, 3.0])
+    dr._write(torch.arange(2))
+    stand(robot_cfg, sim, 1.0)
+    assert sim.qpos[1, 2] < sim.qpos[0, 2] - 0.002
+
+
+def test_higher_friction_slides_less(robot_cfg):
+    """A sideways shove on the standing robot: its feet slide further on low friction."""
+    m = load_model(robot_cfg)
+    sim = MujocoSim(m, 2, DEC)
+    dr = make_dr(robot_cfg, sim)
+    dr.friction[:] = torch.tensor([0.15, 1.5])   # beyond the table on the low side to make sliding obvious
+    dr._write(torch.arange(2))
+    q0 = stand(robot_cfg, sim, 0.3)
+    feet = lambda: torch.stack([sim.sensor(f"{s}_pos") for s in robot_cfg.asset.foot_sites], 1)  # noqa: E731
+    f0 = feet().clone()
+    qvel = sim.qvel.clone()
+    qvel[:, 1] = 1.0
+    sim.set_qvel(torch.arange(2), qvel)
+    for _ in range(20):
+        sim.set_ctrl(q0[:, joint_qpos_adr(m)[0]])
+        sim.step()
+    slip = (feet() - f0)[..., 1].abs().mean(-1)
+    assert slip[0] > 2 * slip[1] and slip[0] > 0.02, slip
+
+
+def test_restitution_map():
+    e = torch.tensor([0.2, 0.5, 1.0])
+    z = restitution_to_dampratio(e, 0.05)
+    assert z[0] > z[1] > z[2] and z[2] == pytest.approx(0.05)  # the floor
+    assert torch.exp(-z[1] * np.pi / torch.sqrt(1 - z[1] ** 2)).item() == pytest.approx(0.5, rel=1e-4)
+
+
+def test_pushes_and_gravity_impulses(robot_cfg):
+    m = load_model(robot_cfg)
+    sim = MujocoSim(m, 2, DEC)
+    dr = make_dr(robot_cfg, sim)
+    dr.sample(torch.arange(2))
+    start(robot_cfg, sim)
+    v0 = sim.qvel.clone()
+    dr.step(torch.tensor([400, 1]))             # 4 s: env 0 is pushed
+    dv = (sim.qvel - v0)[:, :2].norm(dim=-1)
+    assert 0 < dv[0] <= 0.5 + 1e-6 and dv[1] == 0
+    dr.step(torch.tensor([700, 1]))             # 7 s: env 0's gravity impulse starts
+    g = sim.models[0].opt.gravity - m.opt.gravity
+    assert np.abs(g).max() > 0 and np.abs(g).max() <= 0.5
+    dr.step(torch.tensor([800, 1]))             # 1 s later it ends
+    np.testing.assert_allclose(sim.models[0].opt.gravity, m.opt.gravity)
+
+
+def test_overflow_warns_with_sizes(robot_cfg):
+    m = load_model(robot_cfg)
+    sim = WarpSim(m, 2, DEC, device="cpu", nconmax=1, njmax=8)
+    q0, qadr = start(robot_cfg, sim)
+    sim.set_ctrl(q0[:, qadr])
+    sim.step()
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        msg = sim.check_overflow()
+    assert msg is not None and "naconmax" in msg and "raise nconmax" in msg
+    assert any("overflow" in str(x.message) for x in w)
