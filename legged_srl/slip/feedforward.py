@@ -51,7 +51,8 @@ class Feedforward:
 def make_feedforward(cfg, num_envs, backend="torch", device=None, seed=0, calibration=None):
     """The feedforward of a task config: the generator named by ``control.feedforward`` + the IK.
 
-    Returns None for ``feedforward = "none"`` (RL-only: a_ff is the default pose)."""
+    ``feedforward = "none"`` (the RL-only baseline) still builds the SLIP FSM: the rewards track its
+    velocity and foot targets; the env then sends the default pose as a_ff instead."""
     import numpy as np
 
     from ..ik import make_ik
@@ -60,9 +61,7 @@ def make_feedforward(cfg, num_envs, backend="torch", device=None, seed=0, calibr
 
     kind = cfg.control.feedforward
     dist = tuple(cfg.commands.jump_distance)
-    if kind == "none":
-        return None
-    if kind == "slip":
+    if kind in ("slip", "none"):
         gen = SlipFSM(cfg.slip, num_envs, dist, backend, device, seed, calibration=calibration)
     elif kind == "oscillator":
         gen = CosineOscillator(cfg.slip, num_envs, dist, backend, device, seed)

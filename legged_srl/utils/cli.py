@@ -9,3 +9,33 @@ class ArgumentParser(argparse.ArgumentParser):
     def error(self, message):
         sys.stderr.write(f"{self.prog}: error: {message}\n")
         sys.exit(2)
+
+
+def add_legged_gym_args(parser, task_default="x02_jump"):
+    """legged_gym's flags, same names and meaning."""
+    parser.add_argument("--task", default=task_default, help="task name (see --help for the list)")
+    parser.add_argument("--num_envs", type=int, help="number of parallel environments")
+    parser.add_argument("--seed", type=int, help="random seed")
+    parser.add_argument("--max_iterations", type=int, help="PPO iterations to run")
+    parser.add_argument("--resume", action="store_true", help="resume from a checkpoint of --load_run")
+    parser.add_argument("--load_run", default="-1", help="run folder under logs/<experiment>/ (-1: latest)")
+    parser.add_argument("--checkpoint", type=int, default=-1, help="checkpoint iteration (-1: latest)")
+    parser.add_argument("--experiment_name", help="logs/<experiment_name>/ (default: the task's)")
+    parser.add_argument("--run_name", help="suffix of the run folder")
+    parser.add_argument("--headless", action="store_true", help="no viewer (always true for training)")
+    parser.add_argument("--device", help="cpu, cuda or cuda:N (default: cuda:0 when available)")
+    parser.add_argument("--sim", choices=("auto", "warp", "mujoco"), default="auto",
+                        help="physics backend: warp (MuJoCo Warp) or mujoco (CPU); auto: warp on a GPU")
+    return parser
+
+
+def positive(kind=int):
+    def check(text):
+        try:
+            v = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number")
+        if v <= 0:
+            raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+        return v
+    return check

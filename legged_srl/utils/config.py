@@ -2,21 +2,26 @@
 import inspect
 
 
+def _is_config(val):
+    return inspect.isclass(val) or (hasattr(val, "__dict__") and type(val).__module__ != "builtins"
+                                    and not callable(val))
+
+
 def class_to_dict(obj):
     """Nested config class (or instance) -> plain dict (what gets saved as the resolved config)."""
-    if not hasattr(obj, "__dict__") and not inspect.isclass(obj):
+    if not _is_config(obj):
         return obj
     out = {}
     for key in dir(obj):
         if key.startswith("_"):
             continue
         val = getattr(obj, key)
-        if callable(val) and not inspect.isclass(val):
-            continue
-        if inspect.isclass(val):
+        if _is_config(val):
             out[key] = class_to_dict(val)
+        elif callable(val):
+            continue
         elif isinstance(val, (list, tuple)):
-            out[key] = [class_to_dict(v) if inspect.isclass(v) else v for v in val]
+            out[key] = [class_to_dict(v) for v in val]
         else:
             out[key] = val
     return out

@@ -22,6 +22,7 @@ class LeggedRobotCfg(BaseConfig):
     class init_state:
         default_joint_angles = {}       # joint name -> rad; a_ff of "no feedforward"
         base_height = None              # m, base origin above the ground at the default pose
+        joint_noise = 0.02              # rad, uniform noise on the initial joint angles
 
     class control:
         control_dt = 0.01               # 100 Hz (paper §4.1)
@@ -60,6 +61,25 @@ class LeggedRobotCfg(BaseConfig):
         thigh_offset = []               # quadruped: signed lateral thigh offset per leg
         joints = []                     # per leg, the joint names the IK sets, in its output order
 
+    class terrain:
+        box_front_x = None              # box-jump scene: the box's front face (m); None: flat ground
+        box_height = 0.0
+
+    class rewards:
+        # r = r_live + w1 r_ori + w2 r_vel + w3 r_syn + w4 r_pos (paper §3.4, eq. total reward)
+        k_p, k_y, k_r = 0.1, 0.5, 0.1   # orientation coefficients (paper Table key_parameters)
+        # (early, late) stage weights, paper Table key_parameters; the live reward is 1 throughout
+        weights = {"live": (1.0, 1.0), "orientation": (2.0, 1.0), "velocity": (0.5, 1.0),
+                   "sync": (0.0, 1.0), "foot_pos": (1.0, 1.0)}
+        # documented switch: the late-stage weights apply from this PPO iteration on
+        late_stage_iteration = 300
+        disabled = []                   # reward terms switched off by name (ablation: ["velocity"])
+        sync_pairs = []                 # (joint, joint, sign): r_syn compares q_a with sign * q_b
+
+    class termination:
+        max_pitch_deg = 30.0            # paper §3.4
+        max_roll_deg = 30.0
+
     class domain_rand:
         # paper Table domain_rand_params; see legged_srl/sim/domain_rand.py for how each row is applied
         enabled = True
@@ -87,6 +107,26 @@ class LeggedRobotCfg(BaseConfig):
 class LeggedRobotCfgPPO(BaseConfig):
     seed = 1
     runner_class_name = "OnPolicyRunner"
+
+    class policy:
+        actor_hidden_dims = [512, 256, 128]
+        critic_hidden_dims = [512, 256, 128]
+        activation = "elu"
+        init_noise_std = 0.5
+
+    class algorithm:
+        value_loss_coef = 1.0
+        use_clipped_value_loss = True
+        clip_param = 0.2
+        entropy_coef = 0.005
+        num_learning_epochs = 5
+        num_mini_batches = 4
+        learning_rate = 1e-3
+        schedule = "adaptive"
+        gamma = 0.99
+        lam = 0.95
+        desired_kl = 0.01
+        max_grad_norm = 1.0
 
     class runner:
         experiment_name = "legged_srl"

@@ -43,6 +43,12 @@ class Go2JumpCfg(LeggedRobotCfg):
         oscillator_com_amplitude = 0.09
         oscillator_leg_amplitude = 0.05
 
+    class rewards(LeggedRobotCfg.rewards):
+        k_p, k_y, k_r = 0.02, 2.0, 0.02  # paper: quadruped
+        # FL vs FR and RL vs RR, hip abduction mirrored
+        sync_pairs = [(f"{a}_{j}", f"{b}_{j}", -1.0 if j == "hip" else 1.0)
+                      for a, b in (("FL", "FR"), ("RL", "RR")) for j in LEG_JOINTS]
+
     class domain_rand(LeggedRobotCfg.domain_rand):
         com_offset_m = (-0.03, 0.03)     # paper +-0.15 m, scaled: a larger shift moves the Go2 CoM (0.39 m hip span) off its stance
 

@@ -44,6 +44,11 @@ class X02JumpCfg(LeggedRobotCfg):
         oscillator_com_amplitude = 0.07
         oscillator_leg_amplitude = 0.06
 
+    class rewards(LeggedRobotCfg.rewards):
+        k_p, k_y, k_r = 0.1, 0.5, 0.1   # paper: biped
+        # left vs right, roll and yaw mirrored
+        sync_pairs = [(f"left_{j}", f"right_{j}", -1.0 if j in ("hip_yaw", "hip_roll") else 1.0) for j in LEG_JOINTS]
+
     class domain_rand(LeggedRobotCfg.domain_rand):
         com_offset_m = (-0.05, 0.05)     # paper +-0.15 m, scaled: the X02 pelvis is 0.16 m deep: +-0.05 m keeps the CoM over the 0.22 m feet
 

@@ -1,0 +1,276 @@
+"""LeggedRobot: the SRL jumping environment, an rsl_rl ``VecEnv``.
+
+One control step (100 Hz): the SLIP reference advances and the IK gives a_ff; the policy's
+feedback a_fb in [-1, 1] adds ``k_b * a_fb`` (paper §3.4, "Action Space"); the sum, clipped to the
+joint ranges, is the set point of the joint PD (MuJoCo position actuators with the model's torque
+limits), stepped ``decimation`` times. Then: terminations, rewards (one ``_reward_<name>`` method
+per term, weights from the config), resets of the finished worlds, observations.
+"""
+import math
+
+import numpy as np
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from ... import obs as obs_decl
+from ...sim import default_qpos, load_model
+from ...sim.domain_rand import DomainRandomizer
+from ...sim.factory import make_sim
+from ...sim.model import joint_qpos_adr, model_facts
+from ...slip.feedforward import make_feedforward
+from ...slip.fsm import STATES
+from ...utils.metrics import JumpTracker
+from ...utils.xp import Arrays
+
+
+class LeggedRobot(VecEnv):
+    def __init__(self, cfg, sim_backend="auto", sim_device=None, seed=0):
+        self.cfg = cfg
+        control_dt = float(cfg.control.control_dt)
+        self.decimation = int(round(control_dt / cfg.sim.dt))
+        if abs(self.decimation * cfg.sim.dt - control_dt) > 1e-9:
+            raise ValueError(f"control.control_dt {control_dt} must be a multiple of sim.dt {cfg.sim.dt}")
+        self.dt = control_dt
+        self.model = load_model(cfg)
+        self.sim = make_sim(self.model, cfg.env.num_envs, self.decimation, sim_backend, sim_device)
+        self.device = self.sim.device
+        self.num_envs = self.sim.num_envs
+        self.num_actions = self.model.nu
+        if cfg.env.num_actions not in (None, self.num_actions):
+            raise ValueError(f"env.num_actions {cfg.env.num_actions} != the model's {self.num_actions} actuators")
+        self.max_episode_length = int(round(cfg.env.episode_length_s / self.dt))
+        self.num_steps_per_env = 24   # set by the runner config (train.py); used for the reward stage
+        self.common_step_counter = 0
+        n, dev = self.num_envs, self.device
+        self.gen = torch.Generator(device=dev).manual_seed(int(seed))
+
+        facts = model_facts(self.model, cfg)
+        t = lambda x: torch.as_tensor(np.asarray(x), dtype=torch.float32, device=dev)  # noqa: E731
+        self.default_joint_pos = t(facts["default_joint_pos"])
+        self.joint_lower, self.joint_upper = t(facts["joint_lower"]), t(facts["joint_upper"])
+        self.k_b = t([self._k_b_deg(name) for name in cfg.asset.joint_names]) * (math.pi / 180.0)
+        self.default_qpos = t(default_qpos(self.model, cfg))
+        qadr, dadr = joint_qpos_adr(self.model)
+        self.qadr, self.dadr = torch.as_tensor(qadr, device=dev), torch.as_tensor(dadr, device=dev)
+        self.foot_sensors = [f"{s}_pos" for s in cfg.asset.foot_sites]
+        self.foot_radius = self._foot_contact_height()
+
+        kind = cfg.control.feedforward
+        self.use_feedforward = kind != "none"
+        self.ff = make_feedforward(cfg, n, backend="torch", device=dev, seed=seed)
+        self.dr = DomainRandomizer(cfg.domain_rand, self.sim, self.model.body(cfg.asset.base_body).id, self.dt, seed)
+        self.jump = JumpTracker(n, Arrays("torch", dev))
+
+        self.n_obs = obs_decl.obs_dim(self.num_actions)
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        self.episode_steps = torch.zeros(n, device=dev)   # steps since reset (the runner may randomize episode_length_buf)
+        self.reset_buf = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.time_out_buf = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.rew_buf = torch.zeros(n, device=dev)
+        self.a_ff = self.default_joint_pos.repeat(n, 1)
+        self.actions = torch.zeros(n, self.num_actions, device=dev)
+        self.targets = self.ff.gen.targets()
+        self.nan_resets = 0
+        self.slip_offset = torch.zeros(n, 2, device=dev)   # robot CoM minus SLIP CoM at reset (x, z)
+
+        self._reward_names = [k for k in cfg.rewards.weights if k not in cfg.rewards.disabled]
+        for name in self._reward_names:
+            if not hasattr(self, f"_reward_{name}"):
+                raise ValueError(f"rewards.weights names {name!r}, but there is no _reward_{name}")
+        for name in cfg.rewards.disabled:
+            if name not in cfg.rewards.weights:
+                raise ValueError(f"rewards.disabled names {name!r}; reward terms: {sorted(cfg.rewards.weights)}")
+        self.episode_sums = {k: torch.zeros(n, device=dev) for k in self._reward_names}
+        names = list(cfg.asset.joint_names)
+        pairs = cfg.rewards.sync_pairs
+        self._sync_a = torch.as_tensor([names.index(a) for a, _, _ in pairs], device=dev, dtype=torch.long)
+        self._sync_b = torch.as_tensor([names.index(b) for _, b, _ in pairs], device=dev, dtype=torch.long)
+        self._sync_s = t([s for _, _, s in pairs])
+        self.extras = {"log": {}}
+
+        self.reset_idx(torch.arange(n, device=dev))
+        self._update_state()
+        self.obs = self._compute_observations()
+
+    # ------------------------------------------------------------------ helpers
+    def _k_b_deg(self, joint):
+        """k_b of a joint: the longest matching key of control.k_b_deg ('' matches all)."""
+        keys = sorted((k for k in self.cfg.control.k_b_deg if k in joint), key=len, reverse=True)
+        if not keys:
+            raise ValueError(f"control.k_b_deg has no entry matching joint {joint!r}")
+        return float(self.cfg.control.k_b_deg[keys[0]])
+
+    def _foot_contact_height(self):
+        """Height of the foot site above the ground when the foot rests on it."""
+        m = self.model
+        h = []
+        for s in self.cfg.asset.foot_sites:
+            sid = m.site(s).id
+            body = m.site_bodyid[sid]
+            geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == body and m.geom_conaffinity[g]]
+            g = geoms[0]
+            if m.geom_type[g] == 2:  # sphere centred on the site
+                h.append(float(m.geom_size[g, 0]))
+            else:                    # box: the site is on the sole
+                h.append(0.0)
+        return torch.as_tensor(h, device=self.device)
+
+    def ground_height(self, x):
+        c = self.cfg.terrain
+        if c.box_front_x is None:
+            return torch.zeros_like(x)
+        return torch.where(x >= c.box_front_x, torch.full_like(x, float(c.box_height)), torch.zeros_like(x))
+
+    @property
+    def reward_weights(self):
+        late = self.common_step_counter // max(1, self.num_steps_per_env) >= self.cfg.rewards.late_stage_iteration
+        return {k: float(self.cfg.rewards.weights[k][1 if late else 0]) for k in self._reward_names}
+
+    # ------------------------------------------------------------------ VecEnv
+    def get_observations(self):
+        return self.obs
+
+    def step(self, actions):
+        a_fb = torch.clamp(actions, -1.0, 1.0)
+        self.actions = a_fb
+        self.targets, a_ff = self.ff.step(self.dt)
+        self.a_ff = a_ff if self.use_feedforward else self.default_joint_pos.expand_as(a_ff)
+        target = torch.clamp(self.a_ff + self.k_b * a_fb, self.joint_lower, self.joint_upper)
+        self.sim.set_ctrl(target)
+        self.sim.step()
+        self.episode_length_buf += 1
+        self.episode_steps += 1
+        self.common_step_counter += 1
+        self.dr.step(self.episode_length_buf)
+        self._update_state()
+        self._check_termination()
+        self._compute_reward()
+        self.extras = {"log": {}, "time_outs": self.time_out_buf.clone()}
+        ids = self.reset_buf.nonzero(as_tuple=False).flatten()
+        if len(ids):
+            self.reset_idx(ids)
+            self._update_state()
+        if self.common_step_counter % self.num_steps_per_env == 0:
+            msg = self.sim.check_overflow()
+            if msg:
+                self.extras["log"]["/sim/overflow"] = 1.0
+        self.obs = self._compute_observations()
+        return self.obs, self.rew_buf, self.reset_buf, self.extras
+
+    # ------------------------------------------------------------------ state
+    def _update_state(self):
+        s = self.sim
+        self.base_pos = s.qpos[:, 0:3]
+        self.base_quat = s.qpos[:, 3:7]
+        self.lin_vel_base = obs_decl.quat_rotate_inverse(self.base_quat, s.qvel[:, 0:3])
+        self.ang_vel_base = s.qvel[:, 3:6]
+        self.q = s.qpos[:, self.qadr]
+        self.dq = s.qvel[:, self.dadr]
+        self.roll, self.pitch, self.yaw = obs_decl.quat_to_rpy(self.base_quat)
+        self.com_pos = s.sensor("com_pos")
+        self.com_vel = s.sensor("com_vel")
+        feet = torch.stack([s.sensor(name) for name in self.foot_sensors], 1)       # (N, L, 3) world
+        self.feet_world = feet
+        self.feet_base = obs_decl.quat_rotate_inverse(self.base_quat[:, None, :].expand(-1, feet.shape[1], -1),
+                                                      feet - self.base_pos[:, None, :])
+        ground = self.ground_height(feet[..., 0])
+        self.contact = (feet[..., 2] - self.foot_radius - ground) < 0.02
+        self.jump.update(~self.contact.any(-1), self.com_pos, self.com_vel, self.dt)
+
+    def _check_termination(self):
+        c = self.cfg.termination
+        fell = (self.pitch.abs() > math.radians(c.max_pitch_deg)) | (self.roll.abs() > math.radians(c.max_roll_deg))
+        bad = ~torch.isfinite(self.sim.qpos).all(-1) | ~torch.isfinite(self.sim.qvel).all(-1)
+        self.nan_buf = bad
+        self.time_out_buf = self.episode_length_buf >= self.max_episode_length
+        self.reset_buf = fell | bad | self.time_out_buf
+
+    # ------------------------------------------------------------------ reset
+    def reset_idx(self, env_ids):
+        k = len(env_ids)
+        if k == 0:
+            return
+        if hasattr(self, "nan_buf"):
+            self.nan_resets += int(self.nan_buf[env_ids].sum())
+        self._log_episode(env_ids)
+        self.dr.sample(env_ids)
+        qpos = self.default_qpos.repeat(k, 1)
+        noise = (torch.rand(k, self.num_actions, generator=self.gen, device=self.device) * 2 - 1)
+        qpos[:, self.qadr] += noise * float(self.cfg.init_state.joint_noise)
+        self.sim.reset(env_ids, qpos, torch.zeros(k, self.model.nv, device=self.device))
+        com = self.sim.sensor("com_pos")[env_ids]
+        self.ff.gen.reset(env_ids, foot_x=self._scatter(env_ids, com[:, 0]), ground_height=0.0)
+        self.targets = self.ff.gen.targets()
+        self.slip_offset[env_ids, 0] = com[:, 0] - self.targets.com_pos[env_ids, 0]
+        self.slip_offset[env_ids, 1] = com[:, 2] - self.targets.com_pos[env_ids, 1]
+        self.jump.reset(env_ids, self._scatter(env_ids, com[:, 0]))
+        self.episode_length_buf[env_ids] = 0
+        self.episode_steps[env_ids] = 0
+        for v in self.episode_sums.values():
+            v[env_ids] = 0.0
+
+    def _scatter(self, env_ids, values):
+        full = torch.zeros(self.num_envs, device=self.device)
+        full[env_ids] = values
+        return full
+
+    def _log_episode(self, env_ids):
+        if not hasattr(self, "base_pos"):
+            return
+        log = self.extras.setdefault("log", {})
+        length = self.episode_steps[env_ids].clamp_min(1)
+        for name, v in self.episode_sums.items():
+            log[f"/reward/{name}"] = (v[env_ids] / length).mean()
+        summary = self.jump.summary(env_ids)
+        log["/jump/per_episode"] = summary["jumps"].mean()
+        has = summary["jumps"] > 0
+        if bool(has.any()):
+            for key in ("apex", "flight_time", "distance"):
+                log[f"/jump/{key}"] = summary[key][has].mean()
+        log["/episode/fall_rate"] = (~self.time_out_buf[env_ids]).float().mean()
+        log["/episode/nan_resets_total"] = float(self.nan_resets)
+        log["/reward/late_stage"] = float(self.reward_weights.get("sync", 0) == self.cfg.rewards.weights.get("sync", (0, 0))[1])
+
+    # ------------------------------------------------------------------ reward terms (paper §3.4)
+    def _compute_reward(self):
+        w = self.reward_weights
+        total = torch.zeros(self.num_envs, device=self.device)
+        for name in self._reward_names:
+            r = torch.nan_to_num(getattr(self, f"_reward_{name}")(), nan=0.0, posinf=0.0, neginf=0.0)
+            self.episode_sums[name] += r * w[name]
+            total += r * w[name]
+        self.rew_buf = total
+
+    def _reward_live(self):
+        return torch.ones(self.num_envs, device=self.device)
+
+    def _reward_orientation(self):
+        c = self.cfg.rewards
+        return -(c.k_p * self.pitch.abs() + c.k_y * self.yaw.abs() + c.k_r * self.roll.abs())
+
+    def _reward_velocity(self):
+        v = self.targets.com_vel
+        target = torch.stack([v[:, 0], torch.zeros_like(v[:, 0]), v[:, 1]], -1)
+        return -(self.com_vel - target).norm(dim=-1)
+
+    def _reward_sync(self):
+        return -(self.q[:, self._sync_a] - self._sync_s * self.q[:, self._sync_b]).abs().sum(-1)
+
+    def _reward_foot_pos(self):
+        return -(self.feet_base - self.ff.foot_targets(self.targets)).norm(dim=-1).sum(-1)
+
+    # ------------------------------------------------------------------ observations
+    def _obs_values(self):
+        return obs_decl.term_values(self.base_quat, self.lin_vel_base, self.ang_vel_base, self.q, self.dq, self.a_ff)
+
+    def _compute_observations(self):
+        values = self._obs_values()
+        clean = obs_decl.build(values, self.num_actions)
+        noise = torch.rand(self.num_envs, self.n_obs, generator=self.gen, device=self.device) * 2 - 1
+        policy = clean + noise * obs_decl.noise_vector(self.num_actions, like=clean)
+        slip_err = torch.stack([self.com_pos[:, 0], self.com_pos[:, 2]], -1) - self.targets.com_pos - self.slip_offset
+        state = torch.nn.functional.one_hot(self.targets.state.long().clamp(-1, 4) + 1, len(STATES)).float()
+        privileged = torch.cat([clean, self.base_pos[:, 2:3], slip_err, self.targets.com_vel, state,
+                                self.contact.float(), self.dr.privileged()], -1)
+        return TensorDict({"policy": policy, "privileged": privileged}, batch_size=[self.num_envs], device=self.device)

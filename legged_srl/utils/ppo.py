@@ -1,0 +1,112 @@
+"""PPO presets and the rsl_rl runner (rsl-rl-lib 5.5.1) config built from a task's train config."""
+import glob
+import os
+import re
+
+import torch
+from rsl_rl.runners import OnPolicyRunner
+
+from .config import class_to_dict
+
+# The paper's Tables network_architecture and ppo_hyperparams: 32 envs, 20480 (biped: 20240)
+# steps per rollout = 640 per env, minibatch 2048 -> 10 minibatches, 3 epochs, fixed lr 3e-4.
+PRESETS = {
+    "default": {},
+    "paper": {
+        "num_envs": 32,
+        "runner": {"num_steps_per_env": 640},
+        "policy": {"actor_hidden_dims": [512, 512, 512], "critic_hidden_dims": [512, 512, 512], "activation": "relu"},
+        "algorithm": {"gamma": 0.995, "lam": 0.95, "num_learning_epochs": 3, "num_mini_batches": 10,
+                      "entropy_coef": 0.005, "value_loss_coef": 1.0, "clip_param": 0.2, "learning_rate": 3e-4,
+                      "schedule": "fixed"},
+    },
+}
+
+
+def apply_preset(env_cfg, train_cfg, name):
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; accepted: {', '.join(PRESETS)}")
+    p = PRESETS[name]
+    if "num_envs" in p:
+        env_cfg.env.num_envs = p["num_envs"]
+    for section in ("runner", "policy", "algorithm"):
+        for k, v in p.get(section, {}).items():
+            setattr(getattr(train_cfg, section), k, v)
+
+
+def rsl_rl_cfg(train_cfg):
+    """The dict OnPolicyRunner takes, from a LeggedRobotCfgPPO."""
+    pol, alg, run = class_to_dict(train_cfg.policy), class_to_dict(train_cfg.algorithm), class_to_dict(train_cfg.runner)
+    model = lambda dims: {"class_name": "MLPModel", "hidden_dims": list(dims),  # noqa: E731
+                          "activation": pol["activation"], "obs_normalization": True}
+    actor = model(pol["actor_hidden_dims"])
+    actor["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": pol["init_noise_std"]}
+    return {
+        "seed": train_cfg.seed,
+        "num_steps_per_env": run["num_steps_per_env"],
+        "save_interval": run["save_interval"],
+        "run_name": run["run_name"],
+        "logger": "tensorboard",
+        "check_for_nan": True,
+        # the actor sees the declared observation; the critic also the privileged group
+        "obs_groups": {"actor": ["policy"], "critic": ["policy", "privileged"]},
+        "algorithm": {"class_name": "PPO", **alg},
+        "actor": actor,
+        "critic": model(pol["critic_hidden_dims"]),
+    }
+
+
+class SrlRunner(OnPolicyRunner):
+    """OnPolicyRunner whose checkpoints also carry the env's step counter (the reward stage)."""
+
+    def save(self, path, infos=None):
+        infos = dict(infos or {})
+        infos["common_step_counter"] = int(self.env.common_step_counter)
+        super().save(path, infos)
+
+    def load_checkpoint(self, path):
+        """Load a checkpoint and continue after its iteration; a bad file raises ValueError in one line."""
+        try:
+            infos = self.load(path, map_location=self.device)
+        except (OSError, RuntimeError, KeyError, EOFError, ValueError) as e:
+            raise ValueError(f"checkpoint {path} could not be loaded ({type(e).__name__}: {str(e).splitlines()[0][:120]})")
+        self.current_learning_iteration += 1
+        if infos and "common_step_counter" in infos:
+            self.env.common_step_counter = int(infos["common_step_counter"])
+        return infos
+
+
+def find_checkpoint(log_root, load_run=-1, checkpoint=-1):
+    """logs/<experiment>/<run>/model_<it>.pt: the latest run and checkpoint unless named."""
+    if not os.path.isdir(log_root):
+        raise ValueError(f"no runs to resume under {log_root}")
+    runs = sorted(d for d in os.listdir(log_root) if os.path.isdir(os.path.join(log_root, d)))
+    if str(load_run) in ("-1", "None", ""):
+        with_models = [r for r in runs if glob.glob(os.path.join(log_root, r, "model_*.pt"))]
+        if not with_models:
+            raise ValueError(f"no checkpoint (model_*.pt) in any run under {log_root}")
+        run = with_models[-1]
+    elif str(load_run) in runs:
+        run = str(load_run)
+    else:
+        raise ValueError(f"--load_run {load_run!r} not found under {log_root}; runs: {', '.join(runs[-5:]) or 'none'}")
+    run_dir = os.path.join(log_root, run)
+    models = glob.glob(os.path.join(run_dir, "model_*.pt"))
+    its = sorted(int(re.findall(r"model_(\d+)\.pt", os.path.basename(m))[0]) for m in models)
+    if str(checkpoint) in ("-1", "None", ""):
+        if not its:
+            raise ValueError(f"no checkpoint (model_*.pt) in {run_dir}")
+        return os.path.join(run_dir, f"model_{its[-1]}.pt")
+    path = os.path.join(run_dir, f"model_{checkpoint}.pt")
+    if not os.path.isfile(path):
+        raise ValueError(f"--checkpoint {checkpoint} not found in {run_dir}; checkpoints: {its[-5:]}")
+    return path
+
+
+def device_of(name):
+    """Validate a --device value."""
+    if name is None:
+        return "cuda:0" if torch.cuda.is_available() else "cpu"
+    if name == "cpu" or re.fullmatch(r"cuda(:\d+)?", name):
+        return name if name != "cuda" else "cuda:0"
+    raise ValueError(f"--device {name!r}: accepted are cpu, cuda, cuda:N")

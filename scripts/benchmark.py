@@ -1,0 +1,122 @@
+"""Throughput: physics steps/s (graph replay), env steps/s (full env step, random actions) and
+end-to-end PPO env-steps/s (rsl_rl learn loop), per task and number of envs.
+
+    python scripts/benchmark.py                                   # go2_jump and x02_jump, 1024/4096/8192 on a GPU
+    python scripts/benchmark.py --task go2_jump --num_envs 64 --sim mujoco warp --device cpu
+    python scripts/benchmark.py --json out.json --ppo_iterations 3
+
+A "physics step" is one MuJoCo step of one world; an env step is one 100 Hz control step of one env
+(``decimation`` physics steps). Timings exclude the first call (kernel compile / graph capture).
+"""
+import json
+import os
+import platform
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from legged_srl.utils.cli import ArgumentParser  # noqa: E402
+from legged_srl.utils.task_registry import task_registry  # noqa: E402
+
+
+def sync(device):
+    import torch
+
+    if str(device).startswith("cuda"):
+        torch.cuda.synchronize()
+
+
+def physics_rate(env, seconds):
+    sim = env.sim
+    sim.step()
+    sync(env.device)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for _ in range(10):
+            sim.step()
+        n += 10
+    sync(env.device)
+    return n * sim.decimation * env.num_envs / (time.perf_counter() - t0)
+
+
+def env_rate(env, seconds):
+    import torch
+
+    a = torch.zeros(env.num_envs, env.num_actions, device=env.device)
+    env.step(a)
+    sync(env.device)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for _ in range(10):
+            env.step(torch.rand_like(a) * 2 - 1)
+        n += 10
+    sync(env.device)
+    return n * env.num_envs / (time.perf_counter() - t0)
+
+
+def ppo_rate(env, train_cfg, iterations):
+    from legged_srl.utils.ppo import SrlRunner, rsl_rl_cfg
+
+    cfg = rsl_rl_cfg(train_cfg)
+    env.num_steps_per_env = cfg["num_steps_per_env"]
+    runner = SrlRunner(env, cfg, log_dir=None, device=str(env.device))
+    runner.learn(1)
+    sync(env.device)
+    t0 = time.perf_counter()
+    runner.learn(iterations)
+    sync(env.device)
+    return iterations * cfg["num_steps_per_env"] * env.num_envs / (time.perf_counter() - t0)
+
+
+def main(argv=None):
+    p = ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--task", nargs="+", default=["go2_jump", "x02_jump"])
+    p.add_argument("--num_envs", nargs="+", type=int, default=None)
+    p.add_argument("--sim", nargs="+", default=None, choices=("warp", "mujoco"))
+    p.add_argument("--device", default=None)
+    p.add_argument("--seconds", type=float, default=3.0, help="timing window per measurement")
+    p.add_argument("--ppo_iterations", type=int, default=5, help="0 skips the PPO measurement")
+    p.add_argument("--json", help="write the results to this file")
+    args = p.parse_args(argv)
+    import torch
+
+    cuda = torch.cuda.is_available() and (args.device or "cuda").startswith("cuda")
+    device = args.device or ("cuda:0" if cuda else "cpu")
+    sims = args.sim or (["warp"] if cuda else ["mujoco", "warp"])
+    sizes = args.num_envs or ([1024, 4096, 8192] if cuda else [64])
+    for t in args.task:
+        task_registry.get_cfgs(t, p)
+    import mujoco
+    import mujoco_warp
+    import warp
+
+    info = {"device": torch.cuda.get_device_name(0) if cuda else f"CPU ({platform.processor() or platform.machine()}, "
+            f"{os.cpu_count()} cores)", "torch": torch.__version__, "mujoco": mujoco.__version__,
+            "mujoco_warp": mujoco_warp.__version__, "warp": warp.__version__}
+    print(" ".join(f"{k}={v}" for k, v in info.items()))
+    rows = []
+    print(f"{'task':<16}{'sim':<8}{'envs':>6}{'physics steps/s':>18}{'env steps/s':>14}{'PPO steps/s':>14}")
+    for task in args.task:
+        for sim in sims:
+            for n in sizes:
+                env_cfg, train_cfg = task_registry.get_cfgs(task)
+                env_cfg.env.num_envs = n
+                env = task_registry.get_env_class(task)(env_cfg, sim_backend=sim, sim_device=device)
+                row = {"task": task, "sim": sim, "num_envs": n,
+                       "physics_steps_per_s": physics_rate(env, args.seconds),
+                       "env_steps_per_s": env_rate(env, args.seconds)}
+                row["ppo_env_steps_per_s"] = ppo_rate(env, train_cfg, args.ppo_iterations) if args.ppo_iterations else None
+                rows.append(row)
+                ppo = f"{row['ppo_env_steps_per_s']:>14,.0f}" if row["ppo_env_steps_per_s"] else f"{'-':>14}"
+                print(f"{task:<16}{sim:<8}{n:>6}{row['physics_steps_per_s']:>18,.0f}{row['env_steps_per_s']:>14,.0f}{ppo}",
+                      flush=True)
+                del env
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"info": info, "results": rows}, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,139 @@
+"""Train an SRL jumping policy with PPO (rsl-rl-lib).
+
+    python scripts/train.py --task x02_jump                      # GPU (MuJoCo Warp) if present, else CPU
+    python scripts/train.py --task go2_jump --num_envs 8 --max_iterations 2 --device cpu
+    python scripts/train.py --task go2_jump --resume             # continue the latest run
+    torchrun --nproc_per_node=2 scripts/train.py --task go2_jump # several GPUs
+
+Logs: logs/<experiment>/<date_time>_<run_name>/ with tensorboard events, model_<it>.pt
+checkpoints and the resolved config (config.yaml). Ctrl-C (or SIGTERM) writes a checkpoint first.
+"""
+import datetime
+import os
+import signal
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from legged_srl import LOGS_DIR  # noqa: E402
+from legged_srl.utils.cli import ArgumentParser, add_legged_gym_args, positive  # noqa: E402
+from legged_srl.utils.task_registry import task_registry  # noqa: E402
+
+
+def parse(argv):
+    p = ArgumentParser(description="Train an SRL jumping policy with PPO.")
+    add_legged_gym_args(p)
+    p.set_defaults(num_envs=None, max_iterations=None)
+    for a in p._actions:
+        if a.dest in ("num_envs", "max_iterations"):
+            a.type = positive(int)
+    p.add_argument("--preset", default="default", choices=("default", "paper"),
+                   help="PPO preset: default (thousands of envs, tuned for one GPU) or paper (its tables, 32 envs)")
+    p.add_argument("--feedforward", choices=("slip", "oscillator", "none"),
+                   help="a_ff source: slip (SRL), oscillator (w/o FSM ablation), none (RL-only PPO baseline)")
+    p.add_argument("--disable_reward", action="append", default=[], metavar="NAME",
+                   help="switch a reward term off by name (e.g. velocity: the w/o velocity reward ablation)")
+    p.add_argument("--no_domain_rand", action="store_true", help="switch domain randomization off")
+    args = p.parse_args(argv)
+    return p, args
+
+
+def main(argv=None):
+    parser, args = parse(argv)
+    env_cfg, train_cfg = task_registry.get_cfgs(args.task, parser)
+
+    import torch
+
+    from legged_srl.utils.config import class_to_dict
+    from legged_srl.utils.ppo import SrlRunner, apply_preset, device_of, find_checkpoint, rsl_rl_cfg
+
+    world = int(os.getenv("WORLD_SIZE", "1"))
+    rank = int(os.getenv("LOCAL_RANK", "0"))
+    try:
+        device = f"cuda:{rank}" if world > 1 else device_of(args.device)
+        if device.startswith("cuda") and not torch.cuda.is_available():
+            raise ValueError(f"--device {device}: no CUDA GPU here; use --device cpu")
+        apply_preset(env_cfg, train_cfg, args.preset)
+    except ValueError as e:
+        parser.error(str(e))
+    if args.num_envs:
+        env_cfg.env.num_envs = args.num_envs
+    if args.seed is not None:
+        train_cfg.seed = args.seed
+    if args.max_iterations:
+        train_cfg.runner.max_iterations = args.max_iterations
+    if args.experiment_name:
+        train_cfg.runner.experiment_name = args.experiment_name
+    if args.run_name:
+        train_cfg.runner.run_name = args.run_name
+    if args.feedforward:
+        env_cfg.control.feedforward = args.feedforward
+    for name in args.disable_reward:
+        if name not in env_cfg.rewards.weights:
+            parser.error(f"--disable_reward {name!r}: reward terms are {', '.join(env_cfg.rewards.weights)}")
+        env_cfg.rewards.disabled = list(env_cfg.rewards.disabled) + [name]
+    if args.no_domain_rand:
+        env_cfg.domain_rand.enabled = False
+    torch.manual_seed(train_cfg.seed + rank)
+
+    log_root = os.path.join(LOGS_DIR, train_cfg.runner.experiment_name)
+    resume_path = None
+    if args.resume:
+        try:
+            resume_path = find_checkpoint(log_root, args.load_run, args.checkpoint)
+        except ValueError as e:
+            parser.error(str(e))
+
+    env_class = task_registry.get_env_class(args.task)
+    t0 = time.time()
+    env = env_class(env_cfg, sim_backend=args.sim, sim_device=device, seed=train_cfg.seed + rank)
+    runner_cfg = rsl_rl_cfg(train_cfg)
+    env.num_steps_per_env = runner_cfg["num_steps_per_env"]
+    stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    run = stamp + (f"_{train_cfg.runner.run_name}" if train_cfg.runner.run_name else "")
+    log_dir = os.path.join(log_root, run) if rank == 0 else None
+    runner = SrlRunner(env, runner_cfg, log_dir=log_dir, device=device)
+    if resume_path:
+        try:
+            runner.load_checkpoint(resume_path)
+        except ValueError as e:
+            parser.error(str(e))
+        print(f"resumed from {resume_path} at iteration {runner.current_learning_iteration}")
+    if log_dir:
+        import yaml
+
+        os.makedirs(log_dir, exist_ok=True)
+        with open(os.path.join(log_dir, "config.yaml"), "w") as f:
+            yaml.safe_dump({"task": args.task, "env": _plain(class_to_dict(env_cfg)),
+                            "train": _plain(runner_cfg), "sim": type(env.sim).__name__, "device": device,
+                            "resumed_from": resume_path}, f, sort_keys=False)
+    print(f"{args.task}: {env.num_envs} envs on {type(env.sim).__name__} ({device}), "
+          f"obs {env.n_obs}, actions {env.num_actions}, set-up {time.time() - t0:.1f} s, logs {log_dir}")
+
+    def on_term(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_term)
+    try:
+        runner.learn(train_cfg.runner.max_iterations, init_at_random_ep_len=not resume_path)
+    except KeyboardInterrupt:
+        if log_dir:
+            path = os.path.join(log_dir, f"model_{runner.current_learning_iteration}.pt")
+            runner.save(path)
+            print(f"\ninterrupted: checkpoint written to {path}")
+        return 130
+    return 0
+
+
+def _plain(x):
+    """Tuples -> lists, so the config is plain YAML."""
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return x
+
+
+if __name__ == "__main__":
+    sys.exit(main())
