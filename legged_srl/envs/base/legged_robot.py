@@ -240,7 +240,7 @@ class LeggedRobot(VecEnv):
             r = torch.nan_to_num(getattr(self, f"_reward_{name}")(), nan=0.0, posinf=0.0, neginf=0.0)
             self.episode_sums[name] += r * w[name]
             total += r * w[name]
-        self.rew_buf = total
+        self.rew_buf = total.clamp_min(0.0) if self.cfg.rewards.only_positive_rewards else total
 
     def _reward_live(self):
         return torch.ones(self.num_envs, device=self.device)

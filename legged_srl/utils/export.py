@@ -1,0 +1,97 @@
+"""Policy export: one self-contained ``policy.onnx`` (normalizer inside, dynamic batch, metadata)
+and a human-readable ``deploy.yaml`` with the same facts. Together they are a deploy bundle."""
+import copy
+import json
+import os
+
+import numpy as np
+import torch
+
+from .. import obs as obs_decl
+from ..sim.model import model_facts
+from .config import class_to_dict
+
+BUNDLE_VERSION = 1
+META_KEY = "legged_srl"
+
+
+class _Policy(torch.nn.Module):
+    """obs -> deterministic action: the actor's normalizer, MLP and mean output."""
+
+    def __init__(self, actor):
+        super().__init__()
+        self.obs_normalizer = copy.deepcopy(actor.obs_normalizer).cpu().eval()
+        self.mlp = copy.deepcopy(actor.mlp).cpu().eval()
+        self.out = (actor.distribution.as_deterministic_output_module() if actor.distribution is not None
+                    else torch.nn.Identity())
+
+    def forward(self, obs):
+        return self.out(self.mlp(self.obs_normalizer(obs)))
+
+
+def bundle_facts(env, task):
+    """Everything the runtime needs, from the env (its config and model)."""
+    cfg = env.cfg
+    facts = model_facts(env.model, cfg)
+    gen = env.ff.gen
+    calib = getattr(gen, "calib_lean", None)
+    slip = class_to_dict(cfg.slip)
+    return {
+        "bundle_version": BUNDLE_VERSION,
+        "task": task,
+        "robot": os.path.dirname(cfg.asset.scene),
+        "scene": cfg.asset.scene,
+        **facts,
+        "k_b": env.k_b.cpu().tolist(),
+        "control_dt": float(cfg.control.control_dt),
+        "sim_dt": float(cfg.sim.dt),
+        "feedforward": cfg.control.feedforward,
+        "jump_distance": [float(v) for v in cfg.commands.jump_distance],
+        "observation": obs_decl.declaration(env.num_actions),
+        "obs_dim": env.n_obs,
+        "action_dim": env.num_actions,
+        "foot_sites": list(cfg.asset.foot_sites),
+        "slip": {k: (list(v) if isinstance(v, tuple) else v) for k, v in slip.items()},
+        "slip_calibration": None if calib is None else {
+            "lean": gen.calib_lean.tolist(), "distance": gen.calib_distance.tolist(),
+            "cycle_time": gen.calib_cycle_time.tolist()},
+        "ik": class_to_dict(cfg.ik),
+        "max_pitch_deg": float(cfg.termination.max_pitch_deg),
+        "max_roll_deg": float(cfg.termination.max_roll_deg),
+    }
+
+
+def export_bundle(actor, env, task, out_dir):
+    """Write out_dir/policy.onnx (+ metadata) and out_dir/deploy.yaml; return the facts."""
+    import onnx
+    import yaml
+
+    os.makedirs(out_dir, exist_ok=True)
+    facts = bundle_facts(env, task)
+    policy = _Policy(actor)
+    path = os.path.join(out_dir, "policy.onnx")
+    dummy = torch.zeros(1, env.n_obs)
+    torch.onnx.export(policy, (dummy,), path, dynamo=False, opset_version=17, input_names=["obs"],
+                      output_names=["actions"], dynamic_axes={"obs": {0: "batch"}, "actions": {0: "batch"}})
+    model = onnx.load(path)
+    meta = {META_KEY: json.dumps(facts), "robot": facts["robot"], "task": task,
+            "joint_names": ",".join(facts["joint_names"]), "obs_dim": str(env.n_obs), "control_dt": str(facts["control_dt"])}
+    del model.metadata_props[:]
+    for k, v in meta.items():
+        model.metadata_props.add(key=k, value=v)
+    onnx.save_model(model, path, save_as_external_data=False)
+    onnx.checker.check_model(path)
+    with open(os.path.join(out_dir, "deploy.yaml"), "w") as f:
+        f.write("# legged_srl deploy bundle: the facts inside policy.onnx's metadata, for people.\n")
+        yaml.safe_dump(_plain(facts), f, sort_keys=False, default_flow_style=None, width=120)
+    return facts
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    return x

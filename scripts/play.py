@@ -1,0 +1,69 @@
+"""Roll a trained policy out in the training simulator and export the deploy bundle.
+
+    python scripts/play.py --task go2_jump                        # latest run, latest checkpoint
+    python scripts/play.py --task go2_jump --load_run RUN --checkpoint 300 --bundle deploy/policies/go2_jump
+
+Writes policy.onnx (normalizer inside, metadata) and deploy.yaml to
+logs/<experiment>/<run>/exported/ (and to --bundle when given), and prints the jump metrics.
+"""
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from legged_srl import LOGS_DIR  # noqa: E402
+from legged_srl.utils.cli import ArgumentParser, add_legged_gym_args  # noqa: E402
+from legged_srl.utils.task_registry import task_registry  # noqa: E402
+
+
+def main(argv=None):
+    p = ArgumentParser(description="Roll out a policy and export policy.onnx + deploy.yaml.")
+    add_legged_gym_args(p)
+    p.add_argument("--steps", type=int, default=1000, help="control steps to roll out (1000 = one episode)")
+    p.add_argument("--bundle", help="also write the bundle to this folder (e.g. deploy/policies/go2_jump)")
+    p.add_argument("--no_domain_rand", action="store_true")
+    args = p.parse_args(argv)
+    env_cfg, train_cfg = task_registry.get_cfgs(args.task, p)
+
+    import torch
+
+    from legged_srl.utils.export import export_bundle
+    from legged_srl.utils.ppo import SrlRunner, device_of, find_checkpoint, rsl_rl_cfg
+
+    try:
+        device = device_of(args.device)
+        log_root = os.path.join(LOGS_DIR, args.experiment_name or train_cfg.runner.experiment_name)
+        path = find_checkpoint(log_root, args.load_run, args.checkpoint)
+    except ValueError as e:
+        p.error(str(e))
+    env_cfg.env.num_envs = args.num_envs or 16
+    if args.no_domain_rand:
+        env_cfg.domain_rand.enabled = False
+    env = task_registry.get_env_class(args.task)(env_cfg, sim_backend=args.sim, sim_device=device)
+    cfg = rsl_rl_cfg(train_cfg)
+    env.num_steps_per_env = cfg["num_steps_per_env"]
+    runner = SrlRunner(env, cfg, log_dir=None, device=device)
+    try:
+        runner.load_checkpoint(path)
+    except ValueError as e:
+        p.error(str(e))
+    policy = runner.get_inference_policy(device)
+    obs = env.get_observations()
+    falls = 0
+    with torch.inference_mode():
+        for _ in range(args.steps):
+            obs, _, dones, extras = env.step(policy(obs))
+            falls += int((dones & ~extras["time_outs"]).sum())
+    s = env.jump.summary(torch.arange(env.num_envs, device=env.device))
+    print(f"{args.task} ({path}): {env.num_envs} envs x {args.steps} steps, falls {falls}, "
+          f"jumps/env {s['jumps'].mean():.1f}, apex {s['apex'].mean():.3f} m, flight {s['flight_time'].mean():.3f} s, "
+          f"distance/jump {s['distance'].mean():.3f} m (command {tuple(env_cfg.commands.jump_distance)})")
+    outs = [os.path.join(os.path.dirname(path), "exported")] + ([args.bundle] if args.bundle else [])
+    for out in outs:
+        export_bundle(runner.alg.get_policy(), env, args.task, out)
+        print(f"bundle written: {out}/policy.onnx, {out}/deploy.yaml")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
