@@ -73,6 +73,8 @@ class LeggedRobot(VecEnv):
         self.targets = self.ff.gen.targets()
         self.nan_resets = 0
         self.slip_offset = torch.zeros(n, 2, device=dev)   # robot CoM minus SLIP CoM at reset (x, z)
+        self.cycle_yaw = torch.zeros(n, device=dev)        # heading at the start of the current jump cycle
+        self._cycle_count = torch.zeros(n, dtype=torch.long, device=dev)
 
         self._reward_names = [k for k in cfg.rewards.weights if k not in cfg.rewards.disabled]
         for name in self._reward_names:
@@ -168,6 +170,9 @@ class LeggedRobot(VecEnv):
         self.q = s.qpos[:, self.qadr]
         self.dq = s.qvel[:, self.dadr]
         self.roll, self.pitch, self.yaw = obs_decl.quat_to_rpy(self.base_quat)
+        new_cycle = self.ff.gen.jumps != self._cycle_count
+        self.cycle_yaw = torch.where(new_cycle, self.yaw, self.cycle_yaw)
+        self._cycle_count = self.ff.gen.jumps.clone()
         self.com_pos = s.sensor("com_pos")
         self.com_vel = s.sensor("com_vel")
         feet = torch.stack([s.sensor(name) for name in self.foot_sensors], 1)       # (N, L, 3) world
@@ -207,6 +212,8 @@ class LeggedRobot(VecEnv):
         self.jump.reset(env_ids, self._scatter(env_ids, com[:, 0]))
         self.episode_length_buf[env_ids] = 0
         self.episode_steps[env_ids] = 0
+        self.cycle_yaw[env_ids] = 0.0
+        self._cycle_count[env_ids] = 0
         for v in self.episode_sums.values():
             v[env_ids] = 0.0
 
@@ -246,8 +253,12 @@ class LeggedRobot(VecEnv):
         return torch.ones(self.num_envs, device=self.device)
 
     def _reward_orientation(self):
+        """Pitch and roll from level; yaw from the heading at the start of the current jump cycle
+        (the paper's aim: "stability in mid-air and upon landing"). A slow turn across jumps is not
+        charged here again and again; it shows in the velocity term, whose target points along x."""
         c = self.cfg.rewards
-        return -(c.k_p * self.pitch.abs() + c.k_y * self.yaw.abs() + c.k_r * self.roll.abs())
+        yaw = torch.remainder(self.yaw - self.cycle_yaw + math.pi, 2 * math.pi) - math.pi
+        return -(c.k_p * self.pitch.abs() + c.k_y * yaw.abs() + c.k_r * self.roll.abs())
 
     def _reward_velocity(self):
         v = self.targets.com_vel

@@ -1,0 +1,144 @@
+"""The deploy runtime: a policy bundle (policy.onnx + deploy.yaml) driving a robot.
+
+Needs numpy and onnxruntime only (plus the pure-Python ``legged_srl.slip``, ``legged_srl.ik`` and
+``legged_srl.obs``, which run on numpy: the feedforward and the observation are the very code
+used in training, not a copy). No torch, warp or rsl_rl.
+
+Per control step (100 Hz) ``step`` takes sensor-like inputs — IMU orientation and gyro, joint
+encoders, a base-velocity estimate — runs the SLIP FSM + IK feedforward and the policy, and returns
+joint position targets clamped to the joint ranges. ``torques`` is the joint PD for the 1 kHz loop,
+clamped to the torque limits. Non-finite or out-of-range inputs switch that robot to a damping
+mode (zero stiffness, damping only) until ``reset``, like a real robot's safety state.
+"""
+import json
+import math
+
+import numpy as np
+
+from legged_srl import obs as obs_decl
+from legged_srl.ik import make_ik
+from legged_srl.slip import CosineOscillator, Feedforward, SlipFSM
+
+META_KEY = "legged_srl"
+
+
+class BundleError(ValueError):
+    """A bundle that cannot drive this robot (one-line reason)."""
+
+
+def load_metadata(onnx_path):
+    import onnx
+
+    try:
+        model = onnx.load(onnx_path, load_external_data=False)
+    except Exception as e:  # noqa: BLE001  (any parse failure is a corrupt bundle)
+        raise BundleError(f"{onnx_path}: not a readable ONNX file ({type(e).__name__})")
+    meta = {p.key: p.value for p in model.metadata_props}
+    if META_KEY not in meta:
+        raise BundleError(f"{onnx_path}: no '{META_KEY}' metadata; export it with scripts/play.py")
+    return json.loads(meta[META_KEY])
+
+
+class SrlRuntime:
+    def __init__(self, bundle_dir, joint_names=None, robot=None, num_robots=1, damping_kd=None, seed=0):
+        """joint_names: the robot's joint order (mapped by name); robot: its name, checked against the bundle."""
+        import onnxruntime as ort
+
+        path = f"{bundle_dir}/policy.onnx"
+        self.meta = m = load_metadata(path)
+        if robot is not None and m["robot"] != robot:
+            raise BundleError(f"bundle is for robot {m['robot']!r}, not {robot!r}")
+        names = list(m["joint_names"])
+        self.n = len(names)
+        if joint_names is not None:
+            joint_names = list(joint_names)
+            if sorted(joint_names) != sorted(names):
+                missing = sorted(set(names) - set(joint_names))
+                extra = sorted(set(joint_names) - set(names))
+                raise BundleError(f"bundle joints do not match the robot: missing {missing}, unexpected {extra}")
+            self.to_bundle = np.array([joint_names.index(nm) for nm in names])   # robot order -> bundle order
+            self.to_robot = np.argsort(self.to_bundle)
+        else:
+            self.to_bundle = self.to_robot = np.arange(self.n)
+        dim = obs_decl.obs_dim(self.n)
+        declared = [(t["name"], t["size"]) for t in m["observation"]]
+        ours = [(t["name"], t["size"]) for t in obs_decl.declaration(self.n)]
+        if declared != ours or m["obs_dim"] != dim:
+            raise BundleError(f"bundle observation {declared} (dim {m['obs_dim']}) does not match this runtime's {ours} (dim {dim})")
+        self.session = ort.InferenceSession(path, providers=["CPUExecutionProvider"])
+        inp = self.session.get_inputs()[0]
+        if inp.shape[-1] != dim:
+            raise BundleError(f"policy.onnx takes {inp.shape[-1]} observations, the declaration {dim}")
+        self.num = int(num_robots)
+        self.dt = float(m["control_dt"])
+        f = lambda k: np.asarray(m[k], dtype=np.float64)  # noqa: E731
+        self.default, self.k_b = f("default_joint_pos"), f("k_b")
+        self.lower, self.upper = f("joint_lower"), f("joint_upper")
+        self.kp, self.kd, self.tau_max = f("kp"), f("kd"), f("torque_limit")
+        self.damping_kd = self.kd if damping_kd is None else np.full(self.n, float(damping_kd))
+        self.max_tilt = math.radians(max(m["max_pitch_deg"], m["max_roll_deg"])) * 2
+        self.ff = self._feedforward(m, seed)
+        self.damping = np.zeros(self.num, dtype=bool)
+        self.last_obs = None
+
+    def _feedforward(self, m, seed):
+        cal = m["slip_calibration"]
+        dist = tuple(m["jump_distance"])
+        if m["feedforward"] == "oscillator":
+            gen = CosineOscillator(m["slip"], self.num, dist, backend="numpy", seed=seed)
+        else:
+            table = None if cal is None else (cal["lean"], cal["distance"], cal["cycle_time"])
+            gen = SlipFSM(m["slip"], self.num, dist, backend="numpy", seed=seed, calibration=table)
+        ik = make_ik(m["ik"])
+        index = [[m["joint_names"].index(j) for j in leg] for leg in m["ik"]["joints"]]
+        nominal = ik.forward(self.default[np.array(index)])
+        self.use_ff = m["feedforward"] != "none"
+        return Feedforward(gen, ik, nominal, index, self.default)
+
+    def reset(self, robot_ids=None, com_x=0.0):
+        """Start a jump sequence: the SLIP at rest with the CoM at com_x; leave damping mode."""
+        ids = np.arange(self.num) if robot_ids is None else np.asarray(robot_ids)
+        self.ff.gen.reset(ids, foot_x=com_x, ground_height=0.0)
+        self.damping[ids] = False
+
+    def _valid(self, quat, gyro, lin_vel, q, dq):
+        finite = np.isfinite(quat).all(-1) & np.isfinite(gyro).all(-1) & np.isfinite(lin_vel).all(-1) \
+            & np.isfinite(q).all(-1) & np.isfinite(dq).all(-1)
+        with np.errstate(invalid="ignore"):
+            norm_ok = np.abs(np.linalg.norm(quat, axis=-1) - 1) < 0.1
+            margin = 0.2
+            in_range = ((q >= self.lower - margin) & (q <= self.upper + margin)).all(-1)
+            roll, pitch, _ = obs_decl.quat_to_rpy(np.nan_to_num(quat))
+            upright = (np.abs(roll) < self.max_tilt) & (np.abs(pitch) < self.max_tilt)
+            speed_ok = (np.abs(dq) < 100.0).all(-1) & (np.abs(gyro) < 50.0).all(-1)
+        return finite & norm_ok & in_range & upright & speed_ok
+
+    def step(self, imu_quat, gyro, lin_vel_base, q, dq):
+        """One control step. Inputs (num_robots, ...) or single-robot vectors, joints in the robot's order.
+        Returns joint position targets in the robot's order."""
+        one = np.ndim(q) == 1
+        quat, gyro, lin_vel, q, dq = (np.atleast_2d(np.asarray(x, dtype=np.float64)) for x in
+                                      (imu_quat, gyro, lin_vel_base, q, dq))
+        q, dq = q[:, self.to_bundle], dq[:, self.to_bundle]
+        self.damping |= ~self._valid(quat, gyro, lin_vel, q, dq)
+        _, a_ff = self.ff.step(self.dt)
+        if not self.use_ff:
+            a_ff = np.tile(self.default, (self.num, 1))
+        values = obs_decl.term_values(quat, lin_vel, gyro, q, dq, a_ff)
+        obs = np.nan_to_num(obs_decl.build(values, self.n)).astype(np.float32)
+        self.last_obs = obs
+        a_fb = np.clip(self.session.run(None, {"obs": obs})[0].astype(np.float64), -1.0, 1.0)
+        target = np.clip(a_ff + self.k_b * a_fb, self.lower, self.upper)
+        target = np.where(self.damping[:, None], np.nan_to_num(q), target)
+        out = target[:, self.to_robot]
+        return out[0] if one else out
+
+    def torques(self, target, q, dq):
+        """Joint PD (run at 1 kHz) in the robot's order, clamped to the torque limits; damping mode:
+        tau = -kd dq."""
+        one = np.ndim(target) == 1
+        target, q, dq = (np.atleast_2d(np.asarray(x, dtype=np.float64))[:, self.to_bundle] for x in (target, q, dq))
+        tau = self.kp * (target - q) - self.kd * dq
+        tau = np.where(self.damping[:, None], -self.damping_kd * np.nan_to_num(dq), tau)
+        tau = np.clip(np.nan_to_num(tau), -self.tau_max, self.tau_max)[:, self.to_robot]
+        return tau[0] if one else tau

@@ -1,0 +1,66 @@
+"""Run a deploy bundle in plain MuJoCo through the deploy runtime and print the paper's metrics.
+
+    python scripts/sim2sim.py --task go2_jump                     # the shipped bundle deploy/policies/go2_jump
+    python scripts/sim2sim.py --task x02_jump --bundle logs/x02_jump/RUN/exported --episodes 200
+    python scripts/sim2sim.py --task go2_jump --no_domain_rand --json out.json
+
+Physics at 1 kHz (float64, PD inside), policy at 100 Hz, 10 s episodes, domain randomization on
+unless --no_domain_rand. Exit code 2 with a one-line reason when the bundle does not fit the robot.
+"""
+import json
+import os
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from legged_srl.utils.cli import ArgumentParser, positive  # noqa: E402
+from legged_srl.utils.task_registry import task_registry  # noqa: E402
+
+
+def main(argv=None):
+    p = ArgumentParser(description="Run a deploy bundle in plain MuJoCo and print the metrics table.")
+    p.add_argument("--task", default="x02_jump")
+    p.add_argument("--bundle", help="bundle folder (policy.onnx + deploy.yaml); default deploy/policies/<task>")
+    p.add_argument("--episodes", type=positive(int), default=10)
+    p.add_argument("--seconds", type=positive(float), default=10.0)
+    p.add_argument("--no_domain_rand", action="store_true")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", help="write per-episode metrics and the summary here")
+    args = p.parse_args(argv)
+    env_cfg, _ = task_registry.get_cfgs(args.task, p)
+    bundle = args.bundle or os.path.join(ROOT, "deploy", "policies", args.task)
+    if not os.path.isfile(os.path.join(bundle, "policy.onnx")):
+        p.error(f"no bundle at {bundle} (policy.onnx missing); export one with scripts/play.py --bundle")
+
+    from deploy.runtime import BundleError, SrlRuntime, load_metadata
+    from legged_srl.sim import load_model
+    from legged_srl.utils.sim2sim import check_bundle_matches, run_sim2sim, summarize, table
+
+    try:
+        meta = load_metadata(os.path.join(bundle, "policy.onnx"))
+        reason = check_bundle_matches(meta, load_model(env_cfg), env_cfg)
+        if reason:
+            raise BundleError(reason)
+        if meta.get("task") != args.task:
+            print(f"note: bundle was trained on {meta.get('task')!r}, running it on {args.task!r}")
+        model = load_model(env_cfg)
+        names = [model.actuator(i).name for i in range(model.nu)]
+        runtime = SrlRuntime(bundle, joint_names=names, robot=env_cfg.asset.scene.split("/")[0],
+                             num_robots=args.episodes, seed=args.seed)
+    except BundleError as e:
+        p.error(str(e))
+    m = run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed)
+    s = summarize(m)
+    dr = "off" if args.no_domain_rand else "on"
+    print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s, plain MuJoCo 1 kHz, DR {dr}"))
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand,
+                       "summary": s, "episodes": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in m.items()}},
+                      f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
