@@ -77,7 +77,10 @@ class SrlRuntime:
         self.kp, self.kd, self.tau_max = f("kp"), f("kd"), f("torque_limit")
         self.damping_kd = self.kd if damping_kd is None else np.full(self.n, float(damping_kd))
         self.max_tilt = math.radians(max(m["max_pitch_deg"], m["max_roll_deg"])) * 2
-        self.ff = self._feedforward(m, seed)
+        try:
+            self.ff = self._feedforward(m, seed)
+        except (ValueError, KeyError) as e:
+            raise BundleError(f"bundle's SLIP/IK parameters are unusable: {e}")
         self.damping = np.zeros(self.num, dtype=bool)
         self.last_obs = None
 
@@ -113,14 +116,18 @@ class SrlRuntime:
             speed_ok = (np.abs(dq) < 100.0).all(-1) & (np.abs(gyro) < 50.0).all(-1)
         return finite & norm_ok & in_range & upright & speed_ok
 
-    def step(self, imu_quat, gyro, lin_vel_base, q, dq):
-        """One control step. Inputs (num_robots, ...) or single-robot vectors, joints in the robot's order.
-        Returns joint position targets in the robot's order."""
+    def step(self, imu_quat, gyro, lin_vel_base, q, dq, touchdown=None):
+        """One control step. Inputs (num_robots, ...) or single-robot vectors, joints in the robot's order;
+        touchdown: (num_robots,) the robot's feet are down (contact sensors or an estimate), which
+        re-synchronizes the SLIP's landing when the bundle was trained so. Returns joint position
+        targets in the robot's order."""
         one = np.ndim(q) == 1
         quat, gyro, lin_vel, q, dq = (np.atleast_2d(np.asarray(x, dtype=np.float64)) for x in
                                       (imu_quat, gyro, lin_vel_base, q, dq))
         q, dq = q[:, self.to_bundle], dq[:, self.to_bundle]
         self.damping |= ~self._valid(quat, gyro, lin_vel, q, dq)
+        if touchdown is not None and self.meta.get("resync_touchdown") and hasattr(self.ff.gen, "touchdown"):
+            self.ff.gen.touchdown = np.atleast_1d(np.asarray(touchdown, dtype=bool))
         _, a_ff = self.ff.step(self.dt)
         if not self.use_ff:
             a_ff = np.tile(self.default, (self.num, 1))

@@ -19,7 +19,7 @@ from legged_srl.utils.task_registry import task_registry  # noqa: E402
 def main(argv=None):
     p = ArgumentParser(description="Roll out a policy and export policy.onnx + deploy.yaml.")
     add_legged_gym_args(p)
-    p.add_argument("--steps", type=int, default=1000, help="control steps to roll out (1000 = one episode)")
+    p.add_argument("--steps", type=int, default=999, help="control steps to roll out (999: one episode, before its time-out reset)")
     p.add_argument("--bundle", help="also write the bundle to this folder (e.g. deploy/policies/go2_jump)")
     p.add_argument("--no_domain_rand", action="store_true")
     args = p.parse_args(argv)
@@ -28,12 +28,13 @@ def main(argv=None):
     import torch
 
     from legged_srl.utils.export import export_bundle
-    from legged_srl.utils.ppo import SrlRunner, device_of, find_checkpoint, rsl_rl_cfg
+    from legged_srl.utils.ppo import SrlRunner, device_of, check_checkpoint, find_checkpoint, rsl_rl_cfg
 
     try:
         device = device_of(args.device)
         log_root = os.path.join(LOGS_DIR, args.experiment_name or train_cfg.runner.experiment_name)
         path = find_checkpoint(log_root, args.load_run, args.checkpoint)
+        check_checkpoint(path)
     except ValueError as e:
         p.error(str(e))
     env_cfg.env.num_envs = args.num_envs or 16

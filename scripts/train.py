@@ -46,7 +46,7 @@ def main(argv=None):
     import torch
 
     from legged_srl.utils.config import class_to_dict
-    from legged_srl.utils.ppo import SrlRunner, apply_preset, device_of, find_checkpoint, rsl_rl_cfg
+    from legged_srl.utils.ppo import SrlRunner, apply_preset, device_of, check_checkpoint, find_checkpoint, rsl_rl_cfg
 
     world = int(os.getenv("WORLD_SIZE", "1"))
     rank = int(os.getenv("LOCAL_RANK", "0"))
@@ -82,6 +82,7 @@ def main(argv=None):
     if args.resume:
         try:
             resume_path = find_checkpoint(log_root, args.load_run, args.checkpoint)
+            check_checkpoint(resume_path)
         except ValueError as e:
             parser.error(str(e))
 

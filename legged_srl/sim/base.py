@@ -19,6 +19,7 @@ class Sim:
     device: torch.device
     model = None          # the host mujoco.MjModel
     decimation: int
+    unstable: torch.Tensor  # (N,) worlds the engine found unstable in the last step (NaN / blow-up)
 
     def __init__(self, model, num_envs, decimation):
         if num_envs < 1:

@@ -40,6 +40,7 @@ class MujocoSim(Sim):
         self._t_qpos = torch.zeros(n, model.nq)
         self._t_qvel = torch.zeros(n, model.nv)
         self._t_sens = torch.zeros(n, model.nsensordata)
+        self.unstable = torch.zeros(n, dtype=torch.bool)
         self._sync()
 
     def _sync(self):
@@ -65,8 +66,11 @@ class MujocoSim(Sim):
     def step(self):
         self._rollout.rollout(self.models, self.datas, self._state, self._ctrl, control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
                               nstep=self.decimation, state=self._out_state, sensordata=self._out_sens, skip_checks=True)
+        # MuJoCo resets a world whose accelerations blow up (NaN / huge): its clock restarts at 0.
+        expected = self._state[:, 0] + self.decimation * self.model.opt.timestep
         self._state[:] = self._out_state[:, -1]
         self._sens[:] = self._out_sens[:, -1]
+        self.unstable = torch.from_numpy(self._state[:, 0] < expected - 1e-9)
         self._sync()
 
     def _forward_rows(self, idx):

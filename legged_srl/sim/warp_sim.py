@@ -108,6 +108,10 @@ class WarpSim(Sim):
             else:
                 self._forward()
 
+    @property
+    def unstable(self):
+        return ~torch.isfinite(self._qpos).all(-1) | ~torch.isfinite(self._qvel).all(-1)
+
     def _track_overflow(self):
         seen = torch.stack([self._nacon[0], self._ncollision[0], self._nefc.max()]).to(torch.int32)
         torch.maximum(self._overflow, seen, out=self._overflow)

@@ -18,7 +18,8 @@ force acts in flight (state 2). The states and their transitions (paper §3.2.1-
                    -> 2 when dL (vs. L_0) exceeds ``takeoff_extension``.
    2 flight        no force; the foot follows the mass and swings from its take-off offset to the
                    landing offset (ahead by ``landing_lead_s`` * v_x, leg at ``stand_height``).
-                   -> 3 when v_z < 0 and the foot reaches the landing height.
+                   -> 3 when v_z < 0 and the foot reaches the landing height, or when the robot
+                   itself has touched down (``touchdown``, set by the env; after ``min_flight_s``).
    3 landing       L_3 = leg length at touch-down, cushioning spring and damping.
                    -> 4 when v_z >= -``settle_vel``.
    4 recovery      vector spring back to the stand pose r0 = (0, stand_height) over the foot.
@@ -42,7 +43,7 @@ STATES = (-1, 0, 1, 2, 3, 4)
 INIT, CONTACT, ACCEL, FLIGHT, LANDING, RECOVERY = STATES
 PARAM_NAMES = ("mass", "gravity", "stand_height", "stiffness", "damping", "push_extension",
                "compress_min", "takeoff_extension", "landing_lead_s", "settle_pos", "settle_vel",
-               "substeps", "lean_max", "calibration_points")
+               "substeps", "lean_max", "calibration_points", "min_flight_s")
 
 
 @dataclass
@@ -136,6 +137,7 @@ class SlipFSM:
         self.last_apex = a.zeros(n)
         self.last_flight_time = a.zeros(n)
         self.jumps = a.long(n)
+        self.touchdown = a.bool(n)          # set by the env: the robot's feet touched down (re-sync)
 
     def _sample_command(self, mask):
         lo, hi = self.distance_range
@@ -202,7 +204,10 @@ class SlipFSM:
         return xp.where((state == FLIGHT)[:, None], 0 * f, f)
 
     def step(self, dt):
-        """Advance every environment by dt (semi-implicit Euler in ``substeps``) and return the targets."""
+        """Advance every environment by dt (semi-implicit Euler in ``substeps``) and return the targets.
+
+        ``touchdown`` (set before the call, cleared after it) re-synchronizes the reference to the
+        robot: an env whose robot has landed leaves flight for landing now, whatever its own clock."""
         h = dt / int(self.params["substeps"])
         gvec = self.arr.asarray([0.0, -self.g])
         for _ in range(int(self.params["substeps"])):
@@ -212,6 +217,7 @@ class SlipFSM:
             self.t_state = self.t_state + h
             self._flight_foot()
             self._transitions()
+        self.touchdown = self.touchdown & False
         return self.targets()
 
     def targets(self):
@@ -238,7 +244,8 @@ class SlipFSM:
         to_accel = (st == CONTACT) & (dL < -float(p["compress_min"])) & (vz > 0)
         to_flight = (st == ACCEL) & (dL > float(p["takeoff_extension"]))
         foot_z = self.p_m[:, 1] - self.h0
-        to_landing = (st == FLIGHT) & (vz < 0) & (foot_z <= self.landing_height)
+        to_landing = (st == FLIGHT) & (((vz < 0) & (foot_z <= self.landing_height)) |
+                                       (self.touchdown & (self.t_state > float(p["min_flight_s"]))))
         to_recovery = (st == LANDING) & (vz >= -float(p["settle_vel"]))
         to_init = (st == RECOVERY) & settled
 

@@ -46,6 +46,7 @@ def bundle_facts(env, task):
         "control_dt": float(cfg.control.control_dt),
         "sim_dt": float(cfg.sim.dt),
         "feedforward": cfg.control.feedforward,
+        "resync_touchdown": bool(cfg.control.resync_touchdown),
         "jump_distance": [float(v) for v in cfg.commands.jump_distance],
         "observation": obs_decl.declaration(env.num_actions),
         "obs_dim": env.n_obs,

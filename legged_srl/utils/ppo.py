@@ -76,6 +76,17 @@ class SrlRunner(OnPolicyRunner):
         return infos
 
 
+def check_checkpoint(path):
+    """Raise ValueError (one line) unless ``path`` is an rsl_rl checkpoint."""
+    try:
+        d = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as e:  # noqa: BLE001  (pickle, zip and IO errors alike mean a bad file)
+        raise ValueError(f"checkpoint {path} could not be loaded ({type(e).__name__}: {str(e).splitlines()[0][:100]})")
+    if not isinstance(d, dict) or "actor_state_dict" not in d:
+        raise ValueError(f"checkpoint {path} could not be loaded: no actor_state_dict (not an rsl_rl checkpoint)")
+    return d
+
+
 def find_checkpoint(log_root, load_run=-1, checkpoint=-1):
     """logs/<experiment>/<run>/model_<it>.pt: the latest run and checkpoint unless named."""
     if not os.path.isdir(log_root):

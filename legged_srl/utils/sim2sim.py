@@ -63,6 +63,7 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
                        model.site_bodyid[model.site(s).id] and model.geom_conaffinity[g]][0]] == 2 else 0.0
                        for s in cfg.asset.foot_sites])
     step = torch.zeros(n, dtype=torch.long)
+    touchdown = np.zeros(n, dtype=bool)
     for k in range(steps):
         s = sim.sensordata.numpy().astype(np.float64)
         qpos = sim.qpos.numpy().astype(np.float64)
@@ -70,7 +71,7 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         quat = s[:, sim._sensor_slices["imu_quat"]]
         gyro = s[:, sim._sensor_slices["imu_gyro"]]
         linvel = s[:, sim._sensor_slices["imu_linvel"]]
-        target = runtime.step(quat, gyro, linvel, qpos[:, qadr], qvel[:, dadr])
+        target = runtime.step(quat, gyro, linvel, qpos[:, qadr], qvel[:, dadr], touchdown=touchdown)
         sim.set_ctrl(torch.as_tensor(target))
         sim.step()
         step += 1
@@ -93,7 +94,9 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         vx.append(np.where(alive, comv[:, 0], np.nan))
         vx_target.append(np.where(alive, t.com_vel[:, 0], np.nan))
         speed.append(np.where(alive, np.linalg.norm(comv, axis=-1), np.nan))
-        air = (fw[..., 2] - foot_h - 0.0 > 0.02).all(-1) & alive
+        down = fw[..., 2] - foot_h < 0.02
+        touchdown = down.all(-1) if down.shape[1] == 2 else down.sum(-1) >= 2   # as the env does
+        air = ~down.any(-1) & alive
         took = air & ~air_prev
         take_z = np.where(took, com[:, 2], take_z)
         max_z = np.where(took, com[:, 2], np.maximum(max_z, com[:, 2]))

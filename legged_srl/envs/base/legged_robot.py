@@ -136,6 +136,9 @@ class LeggedRobot(VecEnv):
     def step(self, actions):
         a_fb = torch.clamp(actions, -1.0, 1.0)
         self.actions = a_fb
+        if self.cfg.control.resync_touchdown and hasattr(self.ff.gen, "touchdown"):
+            # all feet down (Go2: either pair), seen at the end of the last step
+            self.ff.gen.touchdown = self.contact.all(-1) if self.contact.shape[1] == 2 else self.contact.sum(-1) >= 2
         self.targets, a_ff = self.ff.step(self.dt)
         self.a_ff = a_ff if self.use_feedforward else self.default_joint_pos.expand_as(a_ff)
         target = torch.clamp(self.a_ff + self.k_b * a_fb, self.joint_lower, self.joint_upper)
@@ -186,7 +189,7 @@ class LeggedRobot(VecEnv):
     def _check_termination(self):
         c = self.cfg.termination
         fell = (self.pitch.abs() > math.radians(c.max_pitch_deg)) | (self.roll.abs() > math.radians(c.max_roll_deg))
-        bad = ~torch.isfinite(self.sim.qpos).all(-1) | ~torch.isfinite(self.sim.qvel).all(-1)
+        bad = ~torch.isfinite(self.sim.qpos).all(-1) | ~torch.isfinite(self.sim.qvel).all(-1) | self.sim.unstable
         self.nan_buf = bad
         self.time_out_buf = self.episode_length_buf >= self.max_episode_length
         self.reset_buf = fell | bad | self.time_out_buf

@@ -28,6 +28,7 @@ class LeggedRobotCfg(BaseConfig):
         control_dt = 0.01               # 100 Hz (paper §4.1)
         k_b_deg = {}                    # joint-name substring -> k_b (paper Table key_parameters), degrees
         feedforward = "slip"            # slip | oscillator | none  (none: RL-only PPO baseline)
+        resync_touchdown = True         # the SLIP's flight ends when the robot lands (DESIGN §3)
 
     class commands:
         jump_distance = (0.2, 0.2)      # m per jump, U[lo, hi] sampled at each jump
@@ -48,6 +49,7 @@ class LeggedRobotCfg(BaseConfig):
         substeps = 10
         lean_max = None
         calibration_points = 25
+        min_flight_s = 0.1              # a robot touch-down ends the reference's flight only after this
         oscillator_period_s = None      # "w/o FSM" ablation
         oscillator_com_amplitude = None
         oscillator_leg_amplitude = None

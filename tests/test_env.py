@@ -1,0 +1,118 @@
+"""The jumping env: observation layout, reward signs, terminations, time-outs, NaN handling."""
+import math
+
+import pytest
+import torch
+
+from legged_srl import obs as obs_decl
+from legged_srl.utils.task_registry import task_registry
+
+TASKS = ["x02_jump", "go2_jump"]
+
+
+def make_env(task, n=4, dr=False, **over):
+    cfg, _ = task_registry.get_cfgs(task)
+    cfg.env.num_envs = n
+    cfg.domain_rand.enabled = dr
+    cfg.init_state.joint_noise = 0.0
+    for k, v in over.items():
+        setattr(cfg.control, k, v)
+    return task_registry.get_env_class(task)(cfg, sim_backend="mujoco", sim_device="cpu")
+
+
+@pytest.mark.parametrize("task,size", [("x02_jump", 28), ("go2_jump", 32)])
+def test_observation_size_and_order(task, size):
+    env = make_env(task)
+    obs = env.get_observations()
+    assert obs["policy"].shape == (4, size)
+    decl = obs_decl.declaration(env.num_actions)
+    assert [t["name"] for t in decl] == ["base_lin_vel", "base_ang_vel", "pitch", "roll", "delta_action", "joint_vel"]
+    # tilt the base by 0.2 rad pitch: the pitch slot reads it, in its declared place
+    q = env.default_qpos.repeat(4, 1)
+    q[:, 3:7] = torch.tensor([math.cos(0.1), 0, math.sin(0.1), 0])
+    env.sim.reset(None, q, torch.zeros(4, env.model.nv))
+    env._update_state()
+    clean = obs_decl.build(env._obs_values(), env.num_actions)
+    start = {t["name"]: t["start"] for t in decl}
+    torch.testing.assert_close(clean[:, start["pitch"]], torch.full((4,), 0.2), atol=1e-5, rtol=0)
+    n = env.num_actions
+    torch.testing.assert_close(clean[:, start["delta_action"]:start["delta_action"] + n], env.a_ff - env.q)
+    noise = obs_decl.noise_vector(n)
+    assert noise.shape == (size,) and noise[start["joint_vel"]] == pytest.approx(1.5 * 0.05)
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_reward_term_signs(task):
+    env = make_env(task)
+    env.step(torch.zeros(4, env.num_actions))
+    assert torch.all(env._reward_live() == 1)
+    for name in ("orientation", "velocity", "sync", "foot_pos"):
+        assert torch.all(getattr(env, f"_reward_{name}")() <= 0), name
+    # hand-made state: tilt and yaw the base, make the legs asymmetric, push the CoM sideways
+    q = env.sim.qpos.clone()
+    q[:, 3:7] = torch.tensor([math.cos(0.15), 0.05, 0.1, 0.08])
+    q[:, 3:7] /= q[:, 3:7].norm(dim=-1, keepdim=True)
+    r0 = {k: getattr(env, f"_reward_{k}")().clone() for k in ("orientation", "sync", "foot_pos", "velocity")}
+    knee = env.cfg.asset.joint_names.index(env.cfg.ik.joints[0][1])   # a sagittal joint: moves the foot
+    assert knee in env._sync_a.tolist()
+    q[:, env.qadr[knee]] += 0.3
+    v = env.sim.qvel.clone()
+    v[:, 1] = 1.0
+    env.sim.reset(None, q, v)
+    env._update_state()
+    for k in ("orientation", "sync", "foot_pos", "velocity"):
+        r = getattr(env, f"_reward_{k}")()
+        assert torch.all(r < r0[k] - 1e-3), f"{k}: {r} not below {r0[k]}"
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_termination_at_30_degrees(task):
+    env = make_env(task, n=2)
+    q = env.default_qpos.repeat(2, 1)
+    for i, deg in enumerate((29.0, 31.0)):
+        h = math.radians(deg) / 2
+        q[i, 3:7] = torch.tensor([math.cos(h), 0, math.sin(h), 0])
+    env.sim.reset(None, q, torch.zeros(2, env.model.nv))
+    env._update_state()
+    env._check_termination()
+    assert env.reset_buf.tolist() == [False, True]
+    assert not env.time_out_buf.any()
+
+
+def test_time_out_flag_at_1000_steps():
+    env = make_env("go2_jump", n=2)
+    assert env.max_episode_length == 1000
+    env.episode_length_buf[:] = torch.tensor([998, 10])
+    _, _, dones, extras = env.step(torch.zeros(2, env.num_actions))
+    assert not dones[0] and not extras["time_outs"][0]
+    _, _, dones, extras = env.step(torch.zeros(2, env.num_actions))
+    assert dones[0] and extras["time_outs"][0] and not extras["time_outs"][1]
+    assert env.episode_length_buf[0] == 0
+
+
+def test_nan_world_is_reset_and_counted():
+    env = make_env("go2_jump", n=3)
+    v = env.sim.qvel.clone()
+    v[1, 0] = float("nan")
+    env.sim.set_qvel(torch.tensor([1]), v[1:2])
+    obs, rew, dones, extras = env.step(torch.zeros(3, env.num_actions))
+    assert dones[1] and torch.isfinite(obs["policy"]).all() and torch.isfinite(rew).all()
+    assert env.nan_resets == 1
+    assert torch.isfinite(env.sim.qvel).all()
+
+
+def test_feedforward_none_sends_default_pose():
+    env = make_env("go2_jump", n=2, feedforward="none")
+    env.step(torch.zeros(2, env.num_actions))
+    torch.testing.assert_close(env.a_ff, env.default_joint_pos.expand(2, -1))
+
+
+def test_disabled_reward_is_off():
+    cfg, _ = task_registry.get_cfgs("go2_jump")
+    cfg.env.num_envs = 2
+    cfg.rewards.disabled = ["velocity"]
+    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+    assert "velocity" not in env.episode_sums
+    cfg.rewards.disabled = ["nope"]
+    with pytest.raises(ValueError, match="nope"):
+        task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")

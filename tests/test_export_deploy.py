@@ -1,0 +1,150 @@
+"""Export (ONNX + metadata), the torch-free deploy runtime, and sim2sim's refusals."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import onnx
+import onnxruntime as ort
+import pytest
+import torch
+
+from deploy.runtime import BundleError, SrlRuntime, load_metadata
+from legged_srl import obs as obs_decl
+from legged_srl.utils.export import export_bundle
+from legged_srl.utils.ppo import SrlRunner, rsl_rl_cfg
+from legged_srl.utils.task_registry import task_registry
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def make(task, n=4):
+    cfg, tcfg = task_registry.get_cfgs(task)
+    cfg.env.num_envs = n
+    cfg.domain_rand.enabled = False
+    cfg.init_state.joint_noise = 0.0
+    env = task_registry.get_env_class(task)(cfg, sim_backend="mujoco", sim_device="cpu")
+    runner = SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device="cpu")
+    actor = runner.alg.get_policy()
+    with torch.no_grad():   # a non-trivial normalizer, so the test sees it inside the ONNX file
+        actor.obs_normalizer._mean.uniform_(-0.5, 0.5)
+        actor.obs_normalizer._std.uniform_(0.5, 2.0)
+    return env, actor
+
+
+@pytest.fixture(scope="module", params=["go2_jump", "x02_jump"])
+def bundle(request, tmp_path_factory):
+    env, actor = make(request.param)
+    out = str(tmp_path_factory.mktemp(request.param))
+    export_bundle(actor, env, request.param, out)
+    return request.param, env, actor, out
+
+
+def test_onnx_matches_torch(bundle):
+    task, env, actor, out = bundle
+    assert sorted(os.listdir(out)) == ["deploy.yaml", "policy.onnx"]   # one self-contained file
+    sess = ort.InferenceSession(os.path.join(out, "policy.onnx"))
+    for n in (1, 7):
+        obs = torch.randn(n, env.n_obs)
+        ref = deterministic(actor, obs)
+        got = sess.run(None, {"obs": obs.numpy()})[0]
+        np.testing.assert_allclose(got, ref, atol=1e-5, rtol=0)
+
+
+def deterministic(actor, obs):
+    with torch.no_grad():
+        return actor.distribution.as_deterministic_output_module()(actor.mlp(actor.obs_normalizer(obs))).numpy()
+
+
+def test_metadata_carries_the_facts(bundle):
+    task, env, _, out = bundle
+    meta = load_metadata(os.path.join(out, "policy.onnx"))
+    props = {p.key for p in onnx.load(os.path.join(out, "policy.onnx")).metadata_props}
+    assert {"legged_srl", "robot", "joint_names", "obs_dim"} <= props
+    assert meta["task"] == task and meta["joint_names"] == list(env.cfg.asset.joint_names)
+    assert [t["name"] for t in meta["observation"]] == [t.name for t in obs_decl.OBS_TERMS]
+    for key in ("kp", "kd", "torque_limit", "k_b", "default_joint_pos", "slip", "ik", "control_dt"):
+        assert key in meta
+    assert meta["kp"] == pytest.approx(env.model.actuator_gainprm[:, 0].tolist())
+
+
+def test_runtime_observation_equals_env(bundle):
+    """Same state -> the runtime builds the env's (noise-free) observation, term by term."""
+    task, env, _, out = bundle
+    n = env.num_envs
+    env.reset_idx(torch.arange(n))
+    env._update_state()
+    rt = SrlRuntime(out, joint_names=list(env.cfg.asset.joint_names), num_robots=n)
+    rt.reset(None, com_x=env.sim.sensor("com_pos")[:, 0].double().numpy())
+    for k in range(30):
+        a = torch.zeros(n, env.num_actions)
+        env.step(a)
+        q, dq = env.q.double().numpy(), env.dq.double().numpy()
+        rt.step(env.base_quat.double().numpy(), env.ang_vel_base.double().numpy(),
+                env.lin_vel_base.double().numpy(), q, dq)
+        ref = obs_decl.build(env._obs_values(), env.num_actions).numpy()
+        for t in obs_decl.declaration(env.num_actions):
+            sl = slice(t["start"], t["start"] + t["size"])
+            np.testing.assert_allclose(rt.last_obs[:, sl], ref[:, sl], atol=2e-4, rtol=0, err_msg=f"{t['name']} at step {k}")
+
+
+def test_runtime_refuses_mismatched_bundle(bundle):
+    task, env, _, out = bundle
+    names = list(env.cfg.asset.joint_names)
+    with pytest.raises(BundleError, match="joints do not match"):
+        SrlRuntime(out, joint_names=names[:-1] + ["elbow"])
+    with pytest.raises(BundleError, match="for robot"):
+        SrlRuntime(out, robot="cassie")
+    # joint order is mapped by name, not position
+    rt = SrlRuntime(out, joint_names=names[::-1])
+    assert list(rt.to_bundle) == list(range(len(names)))[::-1]
+
+
+def test_nan_sensor_input_goes_to_damping(bundle):
+    task, env, _, out = bundle
+    rt = SrlRuntime(out)
+    rt.reset()
+    n = len(rt.default)
+    q, dq = rt.default.copy(), np.zeros(n)
+    target = rt.step([1, 0, 0, 0], [0, 0, 0], [0, 0, 0], q, dq)
+    assert not rt.damping[0] and np.all(target >= rt.lower) and np.all(target <= rt.upper)
+    dq[0] = 1.0
+    target = rt.step([1, 0, 0, 0], [float("nan"), 0, 0], [0, 0, 0], q, dq)
+    assert rt.damping[0]
+    tau = rt.torques(target, q, dq)
+    np.testing.assert_allclose(tau, -rt.kd * dq)
+    rt.reset()
+    assert not rt.damping[0]
+
+
+def test_sim2sim_refuses_other_robots_bundle(bundle):
+    task, env, _, out = bundle
+    other = "x02_jump" if task.startswith("go2") else "go2_jump"
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", other, "--bundle", out,
+                        "--episodes", "1"], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "bundle is for robot" in lines[0]
+
+
+def test_yaml_has_same_facts(bundle):
+    import yaml
+
+    _, _, _, out = bundle
+    meta = load_metadata(os.path.join(out, "policy.onnx"))
+    with open(os.path.join(out, "deploy.yaml")) as f:
+        y = yaml.safe_load(f)
+    assert json.loads(json.dumps(y)) == json.loads(json.dumps(meta))
+
+
+@pytest.mark.parametrize("task", ["go2_jump", "x02_jump"])
+def test_sim2sim_runs_on_shipped_bundle(task, tmp_path):
+    out = tmp_path / "m.json"
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", task, "--episodes", "5",
+                        "--json", str(out)], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-1500:]
+    assert "| success rate |" in r.stdout and "| velocity tracking error (%) |" in r.stdout
+    m = json.loads(out.read_text())
+    assert len(m["episodes"]["success"]) == 5
+    assert 0.0 <= m["summary"]["success"] <= 1.0

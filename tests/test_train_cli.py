@@ -1,0 +1,78 @@
+"""scripts/train.py on the CPU: checkpoints, resume, interrupt, one-line errors."""
+import glob
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+TRAIN = os.path.join(ROOT, "scripts", "train.py")
+
+
+def run(*args, timeout=300):
+    return subprocess.run([sys.executable, TRAIN, *args], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+def runs(experiment):
+    return sorted(glob.glob(os.path.join(ROOT, "logs", experiment, "*")))
+
+
+@pytest.mark.parametrize("task", ["go2_jump", "x02_jump"])
+def test_train_two_iterations_then_resume(task):
+    exp = f"test_{task}"
+    r = run("--task", task, "--num_envs", "8", "--max_iterations", "2", "--device", "cpu", "--experiment_name", exp)
+    assert r.returncode == 0, r.stderr[-2000:]
+    run_dir = runs(exp)[-1]
+    assert os.path.isfile(os.path.join(run_dir, "model_1.pt"))
+    assert os.path.isfile(os.path.join(run_dir, "config.yaml"))
+    assert glob.glob(os.path.join(run_dir, "events.out.tfevents.*"))
+    r = run("--task", task, "--num_envs", "8", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
+            "--resume", "--load_run", os.path.basename(run_dir))
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "at iteration 2" in r.stdout and "Learning iteration 2/3" in r.stdout
+    assert os.path.isfile(os.path.join(runs(exp)[-1], "model_2.pt"))
+
+
+def test_interrupt_writes_checkpoint():
+    exp = "test_interrupt"
+    p = subprocess.Popen([sys.executable, TRAIN, "--task", "go2_jump", "--num_envs", "8", "--max_iterations", "500",
+                          "--device", "cpu", "--experiment_name", exp],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+    t0 = time.time()
+    for line in p.stdout:
+        if "Learning iteration 3/" in line:
+            break
+        assert time.time() - t0 < 120
+    p.send_signal(signal.SIGINT)
+    out = p.communicate(timeout=60)[0]
+    assert p.returncode == 130
+    assert "interrupted: checkpoint written" in out
+    assert glob.glob(os.path.join(runs(exp)[-1], "model_*.pt"))
+
+
+@pytest.mark.parametrize("args,msg", [
+    (["--task", "nope"], "unknown task 'nope'; accepted: go2_jump"),
+    (["--task", "go2_jump", "--num_envs", "0"], "must be > 0"),
+    (["--task", "go2_jump", "--device", "tpu"], "--device 'tpu'"),
+    (["--task", "go2_jump", "--disable_reward", "speed"], "reward terms are live"),
+    (["--task", "go2_jump", "--resume", "--experiment_name", "test_none_here"], "no runs to resume"),
+])
+def test_bad_input_one_line_exit_2(args, msg):
+    r = run(*args, timeout=120)
+    assert r.returncode == 2
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and msg in err[0], r.stderr
+
+
+def test_corrupt_checkpoint_one_line():
+    d = os.path.join(ROOT, "logs", "test_corrupt", "run")
+    os.makedirs(d, exist_ok=True)
+    with open(os.path.join(d, "model_3.pt"), "w") as f:
+        f.write("not a checkpoint")
+    r = run("--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--experiment_name", "test_corrupt",
+            "--resume", timeout=120)
+    assert r.returncode == 2
+    assert "could not be loaded" in r.stderr.strip().splitlines()[-1]
