@@ -269,7 +269,7 @@ class SlipFSM:
         self.r_target = xp.where(to_recovery[:, None], self.r0 + 0 * self.r_target, self.r_target)
         # entering -1: a jump is complete
         self.last_distance = xp.where(to_init, self.p_m[:, 0] - self.cycle_start_x, self.last_distance)
-        self.jumps = self.jumps + to_init.long() if xp is not np else self.jumps + to_init.astype(np.int64)
+        self.jumps = self.jumps + (to_init.long() if xp is not np else to_init.astype(np.int64))
 
         new = xp.where(to_contact, 0 * st + CONTACT, st)
         new = xp.where(to_accel, 0 * st + ACCEL, new)
@@ -280,8 +280,7 @@ class SlipFSM:
         changed = new != st
         self.t_state = xp.where(changed, 0 * self.t_state, self.t_state)
         self.state = new
-        if bool(to_init.any()):
-            self._enter_init(to_init)
+        self._enter_init(to_init)  # masked: no host sync on the GPU
 
     # ---------------------------------------------------------------- calibration
     @classmethod

@@ -46,7 +46,7 @@ class LeggedRobotCfg(BaseConfig):
         landing_lead_s = None
         settle_pos = None
         settle_vel = None
-        substeps = 10
+        substeps = 2                    # semi-implicit Euler steps per control step (omega dt ~ 0.08)
         lean_max = None
         calibration_points = 25
         min_flight_s = 0.1              # a robot touch-down ends the reference's flight only after this

@@ -11,7 +11,7 @@
 -->
 <mujoco model="go2">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.005" integrator="implicitfast"/>
+  <option timestep="0.005" integrator="implicitfast" iterations="10" ls_iterations="20"/>
 
   <default>
     <default class="go2">

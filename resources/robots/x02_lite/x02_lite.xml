@@ -16,7 +16,7 @@
 -->
 <mujoco model="x02_lite">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.005" integrator="implicitfast"/>
+  <option timestep="0.005" integrator="implicitfast" iterations="10" ls_iterations="20"/>
 
   <default>
     <default class="x02">
