@@ -50,7 +50,7 @@ def main(argv=None):
                              num_robots=args.episodes, seed=args.seed)
     except BundleError as e:
         p.error(str(e))
-    m = run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed)
+    m, _ = run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed)
     s = summarize(m)
     dr = "off" if args.no_domain_rand else "on"
     print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s, plain MuJoCo 1 kHz, DR {dr}"))

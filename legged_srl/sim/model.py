@@ -57,3 +57,17 @@ def model_facts(model, cfg):
         "joint_upper": model.jnt_range[jids, 1].tolist(),
         "total_mass": float(model.body_subtreemass[1]),
     }
+
+
+def foot_contact_heights(model, foot_sites):
+    """Per foot site: its height above the ground when the foot rests on it (sphere radius, or 0
+    for a sole site)."""
+    out = []
+    for name in foot_sites:
+        body = model.site_bodyid[model.site(name).id]
+        geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_conaffinity[g]]
+        if not geoms:
+            raise ValueError(f"foot site {name!r}: its body has no colliding geom")
+        g = geoms[0]
+        out.append(float(model.geom_size[g, 0]) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE else 0.0)
+    return np.array(out)

@@ -5,6 +5,10 @@ counts jumps and sums apex height (CoM above its height at take-off), flight tim
 (CoM x from one landing to the next; the first jump from the episode start). Written with the
 functions numpy and torch share, so training, evaluation and sim2sim measure alike.
 """
+import warnings
+
+import numpy as np
+
 from .xp import Arrays
 
 
@@ -56,3 +60,96 @@ class JumpTracker:
         denom = j.clip(1, None) if self.arr.xp.__name__ == "numpy" else j.clamp_min(1)
         return {"jumps": j, "apex": self.sum_apex[idx] / denom, "flight_time": self.sum_flight[idx] / denom,
                 "distance": self.sum_dist[idx] / denom, "peak_vel": self.peak_vel[idx]}
+
+
+class EpisodeRecorder:
+    """Per-episode metrics of the paper's Tables performance and metrics (numpy, any backend).
+
+    Fed once per control step; an episode fails at its first |pitch| or |roll| over the limit (or a
+    non-finite state) and is not counted after that. Jumps are flights of >= ``min_flight_s`` with
+    every foot off the ground; a jump's distance is the CoM x from the previous landing (or the
+    start) to its landing, set beside the command the reference had then."""
+
+    def __init__(self, n, dt, offset, max_pitch_deg, max_roll_deg, min_flight_s=0.05, trace_env=0):
+        self.n, self.dt, self.offset = n, float(dt), np.asarray(offset, dtype=np.float64)
+        self.max_pitch, self.max_roll = np.radians(max_pitch_deg), np.radians(max_roll_deg)
+        self.min_flight = float(min_flight_s)
+        self.alive = np.ones(n, dtype=bool)
+        self.steps = 0
+        self.fell_at = np.full(n, -1)
+        self.cols = {k: [] for k in ("pos_err", "foot_err", "vx", "vx_target", "speed")}
+        self.air_prev = np.zeros(n, dtype=bool)
+        self.air_t, self.take_z, self.max_z = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.jumps, self.apex_sum, self.flight_sum = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.last_land_x = None
+        self.dist_cmd, self.dist_got = [], []
+        self.trace_env = trace_env
+        self.trace = {k: [] for k in ("t", "vx", "vx_target", "vz", "vz_target", "pos_err", "foot_err", "com_z",
+                                      "com_z_target")}
+
+    def update(self, base_quat, com, com_vel, slip_com, slip_vel, feet_base, foot_targets, feet_down, command):
+        from ..obs import quat_to_rpy
+
+        a = lambda x: np.asarray(x, dtype=np.float64)  # noqa: E731
+        base_quat, com, com_vel, slip_com, slip_vel = a(base_quat), a(com), a(com_vel), a(slip_com), a(slip_vel)
+        feet_base, foot_targets, command = a(feet_base), a(foot_targets), a(command)
+        if self.last_land_x is None:
+            self.last_land_x = com[:, 0].copy()
+        self.steps += 1
+        roll, pitch, _ = quat_to_rpy(base_quat)
+        fell = self.alive & ((np.abs(pitch) > self.max_pitch) | (np.abs(roll) > self.max_roll) |
+                             ~np.isfinite(com).all(-1) | ~np.isfinite(base_quat).all(-1))
+        self.fell_at[fell] = self.steps
+        self.alive &= ~fell
+        al = self.alive
+        pe = np.linalg.norm(com[:, [0, 2]] - slip_com - self.offset, axis=-1)
+        fe = np.linalg.norm(feet_base - foot_targets, axis=-1).mean(-1)
+        c = self.cols
+        c["pos_err"].append(np.where(al, pe, np.nan))
+        c["foot_err"].append(np.where(al, fe, np.nan))
+        c["vx"].append(np.where(al, com_vel[:, 0], np.nan))
+        c["vx_target"].append(np.where(al, slip_vel[:, 0], np.nan))
+        c["speed"].append(np.where(al, np.linalg.norm(com_vel, axis=-1), np.nan))
+        air = ~np.asarray(feet_down, dtype=bool).any(-1) & al
+        took = air & ~self.air_prev
+        self.take_z = np.where(took, com[:, 2], self.take_z)
+        self.max_z = np.where(took, com[:, 2], np.maximum(self.max_z, com[:, 2]))
+        self.air_t = np.where(air, self.air_t + self.dt, self.air_t)
+        landed = ~air & self.air_prev & (self.air_t >= self.min_flight) & al
+        self.jumps += landed
+        self.apex_sum += np.where(landed, self.max_z - self.take_z, 0)
+        self.flight_sum += np.where(landed, self.air_t, 0)
+        for i in np.nonzero(landed)[0]:
+            self.dist_cmd.append(float(command[i]))
+            self.dist_got.append(float(com[i, 0] - self.last_land_x[i]))
+        self.last_land_x = np.where(landed, com[:, 0], self.last_land_x)
+        self.air_t = np.where(~air, 0, self.air_t)
+        self.air_prev = air
+        e, tr = self.trace_env, self.trace
+        tr["t"].append(self.steps * self.dt)
+        tr["vx"].append(com_vel[e, 0]); tr["vx_target"].append(slip_vel[e, 0])  # noqa: E702
+        tr["vz"].append(com_vel[e, 2]); tr["vz_target"].append(slip_vel[e, 1])  # noqa: E702
+        tr["pos_err"].append(pe[e] if al[e] else np.nan); tr["foot_err"].append(fe[e] if al[e] else np.nan)  # noqa: E702
+        tr["com_z"].append(com[e, 2]); tr["com_z_target"].append(slip_com[e, 1] + self.offset[e, 1])  # noqa: E702
+
+    def results(self):
+        c = {k: np.array(v) for k, v in self.cols.items()}
+        with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mean_vx, mean_vt = np.nanmean(c["vx"], 0), np.nanmean(c["vx_target"], 0)
+            vel_err = 100.0 * (mean_vx - mean_vt) / np.abs(mean_vt)
+            j = np.maximum(self.jumps, 1)
+            out = {
+                "success": (self.fell_at < 0).astype(float),
+                "episode_s": np.where(self.fell_at < 0, self.steps, self.fell_at) * self.dt,
+                "jumps": self.jumps.copy(),
+                "jump_height": np.where(self.jumps > 0, self.apex_sum / j, np.nan),
+                "flight_time": np.where(self.jumps > 0, self.flight_sum / j, np.nan),
+                "peak_velocity": np.nanmax(c["speed"], 0),
+                "body_pos_err_mean": np.nanmean(c["pos_err"], 0), "body_pos_err_max": np.nanmax(c["pos_err"], 0),
+                "foot_err_mean": np.nanmean(c["foot_err"], 0), "foot_err_max": np.nanmax(c["foot_err"], 0),
+                "vel_track_err_pct": vel_err,
+            }
+        out["jump_distance_commanded"] = np.array(self.dist_cmd)
+        out["jump_distance_achieved"] = np.array(self.dist_got)
+        return out

@@ -17,7 +17,7 @@ from ... import obs as obs_decl
 from ...sim import default_qpos, load_model
 from ...sim.domain_rand import DomainRandomizer
 from ...sim.factory import make_sim
-from ...sim.model import joint_qpos_adr, model_facts
+from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts
 from ...slip.feedforward import make_feedforward
 from ...slip.fsm import STATES
 from ...utils.metrics import JumpTracker
@@ -54,7 +54,7 @@ class LeggedRobot(VecEnv):
         qadr, dadr = joint_qpos_adr(self.model)
         self.qadr, self.dadr = torch.as_tensor(qadr, device=dev), torch.as_tensor(dadr, device=dev)
         self.foot_sensors = [f"{s}_pos" for s in cfg.asset.foot_sites]
-        self.foot_radius = self._foot_contact_height()
+        self.foot_radius = t(foot_contact_heights(self.model, cfg.asset.foot_sites))
 
         kind = cfg.control.feedforward
         self.use_feedforward = kind != "none"
@@ -102,21 +102,6 @@ class LeggedRobot(VecEnv):
         if not keys:
             raise ValueError(f"control.k_b_deg has no entry matching joint {joint!r}")
         return float(self.cfg.control.k_b_deg[keys[0]])
-
-    def _foot_contact_height(self):
-        """Height of the foot site above the ground when the foot rests on it."""
-        m = self.model
-        h = []
-        for s in self.cfg.asset.foot_sites:
-            sid = m.site(s).id
-            body = m.site_bodyid[sid]
-            geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == body and m.geom_conaffinity[g]]
-            g = geoms[0]
-            if m.geom_type[g] == 2:  # sphere centred on the site
-                h.append(float(m.geom_size[g, 0]))
-            else:                    # box: the site is on the sole
-                h.append(0.0)
-        return torch.as_tensor(h, device=self.device)
 
     def ground_height(self, x):
         c = self.cfg.terrain

@@ -1,0 +1,162 @@
+"""Evaluate a policy: N trials with domain randomization, on the training backend and in sim2sim
+side by side; write JSON, a Markdown table and the paper's figures (PNG).
+
+    python scripts/evaluate.py --task go2_jump --trials 1000             # the shipped bundle
+    python scripts/evaluate.py --task x02_jump --load_run RUN --trials 200 --out logs/eval/x02
+    python scripts/evaluate.py --task go2_jump --trials 5                 # CI smoke run
+
+A trial is one 10 s episode; it succeeds if the robot never exceeds 30 deg pitch or roll. Jumps are
+counted per episode (flights with every foot off the ground). The training backend runs the bundle's
+ONNX policy in the training env (its noisy observation, auto-reset off for the trial); sim2sim runs it
+through the deploy runtime in plain MuJoCo at 1 kHz.
+"""
+import datetime
+import json
+import os
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from legged_srl import LOGS_DIR  # noqa: E402
+from legged_srl.utils.cli import ArgumentParser, positive  # noqa: E402
+from legged_srl.utils.task_registry import task_registry  # noqa: E402
+
+# Paper, Table performance (SRL success rates) and Table metrics (X02-lite, one cycle).
+PAPER = {"x02": {"success": 0.985, "peak_velocity": 2.011, "jump_height": 0.127, "flight_time": 0.723},
+         "go2": {"success": 0.998}}
+
+
+def train_backend_trials(task, bundle, trials, domain_rand, sim, device, seed):
+    import numpy as np
+    import onnxruntime as ort
+    import torch
+
+    from legged_srl.utils.metrics import EpisodeRecorder
+
+    cfg, _ = task_registry.get_cfgs(task)
+    cfg.env.num_envs = trials
+    cfg.domain_rand.enabled = domain_rand
+    env = task_registry.get_env_class(task)(cfg, sim_backend=sim, sim_device=device, seed=seed)
+    sess = ort.InferenceSession(os.path.join(bundle, "policy.onnx"), providers=["CPUExecutionProvider"])
+    gen = env.ff.gen
+    offset = (torch.stack([env.com_pos[:, 0], env.com_pos[:, 2]], -1) - gen.targets().com_pos).cpu().numpy()
+    rec = EpisodeRecorder(trials, env.dt, offset, cfg.termination.max_pitch_deg, cfg.termination.max_roll_deg)
+    obs = env.get_observations()
+    c = lambda x: x.detach().cpu().numpy()  # noqa: E731
+    for _ in range(env.max_episode_length - 1):   # the last step would time out and reset
+        act = sess.run(None, {"obs": c(obs["policy"]).astype(np.float32)})[0]
+        obs, _, _, _ = env.step(torch.as_tensor(act, device=env.device))
+        t = env.targets
+        rec.update(c(env.base_quat), c(env.com_pos), c(env.com_vel), c(t.com_pos), c(t.com_vel), c(env.feet_base),
+                   c(env.ff.foot_targets(t)), c(env.contact), c(gen.command))
+    return rec.results(), rec, type(env.sim).__name__
+
+
+def plots(out, traces, task):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    for name, keys, ylabel in [("velocity", [("vx", "vx_target"), ("vz", "vz_target")], "CoM velocity (m/s)"),
+                               ("body_position_error", [("pos_err", None)], "body position error (m)"),
+                               ("foot_error", [("foot_err", None)], "foot error, base frame (m)"),
+                               ("body_height", [("com_z", "com_z_target")], "CoM height (m)")]:
+        fig, axes = plt.subplots(1, len(traces), figsize=(6 * len(traces), 3.2), squeeze=False)
+        for ax, (label, tr) in zip(axes[0], traces.items()):
+            for k, ref in keys:
+                ax.plot(tr["t"], tr[k], label=k)
+                if ref:
+                    ax.plot(tr["t"], tr[ref], "--", label=ref)
+            ax.set_title(f"{task}: {label}")
+            ax.set_xlabel("time (s)")
+            ax.set_ylabel(ylabel)
+            ax.legend(fontsize=7)
+        fig.tight_layout()
+        path = os.path.join(out, f"{name}.png")
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        files.append(path)
+    return files
+
+
+def main(argv=None):
+    p = ArgumentParser(description="Evaluate a policy on the training backend and in sim2sim.")
+    p.add_argument("--task", default="go2_jump")
+    p.add_argument("--bundle", help="bundle folder (default deploy/policies/<task>)")
+    p.add_argument("--load_run", help="evaluate a training run instead: exports its checkpoint first")
+    p.add_argument("--checkpoint", type=int, default=-1)
+    p.add_argument("--trials", type=positive(int), default=1000)
+    p.add_argument("--no_domain_rand", action="store_true")
+    p.add_argument("--sim", choices=("auto", "warp", "mujoco"), default="auto", help="training backend")
+    p.add_argument("--device")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", help="output folder (default logs/eval/<task>_<date_time>)")
+    args = p.parse_args(argv)
+    env_cfg, train_cfg = task_registry.get_cfgs(args.task, p)
+
+    from deploy.runtime import BundleError, SrlRuntime, load_metadata
+    from legged_srl.sim import load_model
+    from legged_srl.utils.ppo import device_of
+    from legged_srl.utils.sim2sim import check_bundle_matches, run_sim2sim, summarize
+
+    try:
+        device = device_of(args.device)
+    except ValueError as e:
+        p.error(str(e))
+    bundle = args.bundle or os.path.join(ROOT, "deploy", "policies", args.task)
+    if args.load_run:
+        import subprocess
+
+        r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "play.py"), "--task", args.task, "--load_run",
+                            args.load_run, "--checkpoint", str(args.checkpoint), "--device", device, "--steps", "1"],
+                           capture_output=True, text=True)
+        if r.returncode:
+            p.error(r.stderr.strip().splitlines()[-1] if r.stderr.strip() else "play.py failed")
+        bundle = os.path.join(LOGS_DIR, train_cfg.runner.experiment_name, args.load_run, "exported")
+    if not os.path.isfile(os.path.join(bundle, "policy.onnx")):
+        p.error(f"no bundle at {bundle} (policy.onnx missing)")
+    model = load_model(env_cfg)
+    try:
+        meta = load_metadata(os.path.join(bundle, "policy.onnx"))
+        reason = check_bundle_matches(meta, model, env_cfg)
+        if reason:
+            raise BundleError(reason)
+        names = [model.actuator(i).name for i in range(model.nu)]
+        runtime = SrlRuntime(bundle, joint_names=names, robot=meta["robot"], num_robots=args.trials, seed=args.seed)
+    except BundleError as e:
+        p.error(str(e))
+    dr = not args.no_domain_rand
+    out = args.out or os.path.join(LOGS_DIR, "eval", f"{args.task}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}")
+    os.makedirs(out, exist_ok=True)
+
+    m_train, rec_train, backend = train_backend_trials(args.task, bundle, args.trials, dr, args.sim, device, args.seed)
+    m_s2s, rec_s2s = run_sim2sim(runtime, env_cfg, args.trials, 10.0, dr, args.seed)
+    s_train, s_s2s = summarize(m_train), summarize(m_s2s)
+    robot = meta["robot"].split("_")[0]
+    paper = PAPER.get(robot, {})
+    head = f"{args.task}: {args.trials} trials x 10 s, DR {'on' if dr else 'off'}"
+    lines = [f"| {head} | training backend ({backend}) | sim2sim (MuJoCo 1 kHz) | paper |", "|---|---|---|---|"]
+    from legged_srl.utils.sim2sim import METRIC_ROWS
+
+    for label, key, fmt in METRIC_ROWS:
+        f = lambda v: fmt.format(v) if v == v else "n/a"  # noqa: E731
+        ref = paper.get(key)
+        lines.append(f"| {label} | {f(s_train[key])} | {f(s_s2s[key])} | {'' if ref is None else ref} |")
+    md = "\n".join(lines)
+    print(md)
+    with open(os.path.join(out, "eval.md"), "w") as fh:
+        fh.write(md + "\n")
+    with open(os.path.join(out, "eval.json"), "w") as fh:
+        json.dump({"task": args.task, "bundle": bundle, "trials": args.trials, "domain_rand": dr,
+                   "training_backend": {"sim": backend, "summary": s_train},
+                   "sim2sim": {"summary": s_s2s}, "paper": paper}, fh, indent=1)
+    files = plots(out, {f"training ({backend})": rec_train.trace, "sim2sim": rec_s2s.trace}, args.task)
+    print(f"wrote {out}/eval.json, eval.md, " + ", ".join(os.path.basename(f) for f in files))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
