@@ -116,3 +116,18 @@ def test_disabled_reward_is_off():
     cfg.rewards.disabled = ["nope"]
     with pytest.raises(ValueError, match="nope"):
         task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+
+
+def test_box_task_reference_lands_on_the_box():
+    """go2_box_jump: the SLIP reference's first landing is at the box height, and the robot
+    model has the box in its scene."""
+    env = make_env("go2_box_jump", n=2)
+    assert env.model.geom("box").size[2] * 2 == pytest.approx(0.35)
+    heights = []
+    for _ in range(300):
+        env.step(torch.zeros(2, env.num_actions))
+        heights.append(float(env.ff.gen.p_f[0, 1]))
+        if int(env.ff.gen.jumps[0]) >= 1:
+            break
+    assert max(heights) == pytest.approx(0.35, abs=1e-6)
+    assert env.ff.gen.p_f[0, 1] == pytest.approx(0.35, abs=1e-6)

@@ -124,6 +124,10 @@ class LeggedRobot(VecEnv):
         if self.cfg.control.resync_touchdown and hasattr(self.ff.gen, "touchdown"):
             # all feet down (Go2: either pair), seen at the end of the last step
             self.ff.gen.touchdown = self.contact.all(-1) if self.contact.shape[1] == 2 else self.contact.sum(-1) >= 2
+        if self.cfg.terrain.box_front_x is not None and hasattr(self.ff.gen, "landing_height"):
+            # the reference lands where the terrain is, one commanded distance ahead of its foot
+            gen = self.ff.gen
+            gen.landing_height = self.ground_height(gen.p_f[:, 0] - self.slip_offset[:, 0] + gen.command)
         self.targets, a_ff = self.ff.step(self.dt)
         self.a_ff = a_ff if self.use_feedforward else self.default_joint_pos.expand_as(a_ff)
         target = torch.clamp(self.a_ff + self.k_b * a_fb, self.joint_lower, self.joint_upper)

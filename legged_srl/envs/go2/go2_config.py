@@ -66,6 +66,24 @@ class Go2JumpRandomCfg(Go2JumpCfg):
         jump_distance = (0.0, 0.5)
 
 
+class Go2BoxJumpCfg(Go2JumpCfg):
+    """Jump onto the 0.35 m box (front face 0.25 m ahead of the base), then on along its top."""
+
+    class asset(Go2JumpCfg.asset):
+        scene = "go2/scene_box.xml"
+
+    class terrain(Go2JumpCfg.terrain):
+        box_front_x = 0.25
+        box_height = 0.35
+
+    class commands(Go2JumpCfg.commands):
+        jump_distance = (0.5, 0.5)
+
+    class slip(Go2JumpCfg.slip):
+        # a harder push: the CoM must rise past box height + stand height before the feet come down
+        stiffness = [2500.0, 2800.0, 3700.0, 0.0, 2500.0, 2500.0]
+
+
 class Go2JumpCfgPPO(LeggedRobotCfgPPO):
     class runner(LeggedRobotCfgPPO.runner):
         experiment_name = "go2_jump"
