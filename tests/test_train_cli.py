@@ -54,7 +54,7 @@ def test_interrupt_writes_checkpoint():
 
 
 @pytest.mark.parametrize("args,msg", [
-    (["--task", "nope"], "unknown task 'nope'; accepted: go2_jump"),
+    (["--task", "nope"], "unknown task 'nope'; accepted: go2_box_jump, go2_jump"),
     (["--task", "go2_jump", "--num_envs", "0"], "must be > 0"),
     (["--task", "go2_jump", "--device", "tpu"], "--device 'tpu'"),
     (["--task", "go2_jump", "--disable_reward", "speed"], "reward terms are live"),
