@@ -76,3 +76,20 @@ def test_corrupt_checkpoint_one_line():
             "--resume", timeout=120)
     assert r.returncode == 2
     assert "could not be loaded" in r.stderr.strip().splitlines()[-1]
+
+
+def test_paper_preset_uses_the_papers_tables():
+    import yaml
+
+    exp = "test_paper_preset"
+    r = run("--task", "go2_jump", "--preset", "paper", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp)
+    assert r.returncode == 0, r.stderr[-2000:]
+    with open(os.path.join(runs(exp)[-1], "config.yaml")) as f:
+        cfg = yaml.safe_load(f)
+    assert cfg["env"]["env"]["num_envs"] == 32
+    t = cfg["train"]
+    assert t["num_steps_per_env"] * 32 == 20480 and t["algorithm"]["num_mini_batches"] == 10   # minibatch 2048
+    assert t["actor"]["hidden_dims"] == [512, 512, 512] and t["actor"]["activation"] == "relu"
+    a = t["algorithm"]
+    assert (a["gamma"], a["lam"], a["num_learning_epochs"], a["entropy_coef"], a["value_loss_coef"], a["clip_param"],
+            a["learning_rate"]) == (0.995, 0.95, 3, 0.005, 1.0, 0.2, 3e-4)
