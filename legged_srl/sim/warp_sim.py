@@ -87,26 +87,22 @@ class WarpSim(Sim):
                 fn()
         return cap.graph
 
-    def step(self):
+    def _replay(self, fn, name):
+        """Run fn: captured into a CUDA graph (stored as ``name``) on the first call, replayed after."""
         with wp.ScopedDevice(self.wp_device):
-            if self.use_graph:
-                if self._graph is None:
-                    self._graph = self._capture(self._physics)
-                else:
-                    wp.capture_launch(self._graph)
+            if not self.use_graph:
+                fn()
+            elif getattr(self, name) is None:
+                setattr(self, name, self._capture(fn))
             else:
-                self._physics()
+                wp.capture_launch(getattr(self, name))
+
+    def step(self):
+        self._replay(self._physics, "_graph")
         self._track_overflow()
 
     def forward(self):
-        with wp.ScopedDevice(self.wp_device):
-            if self.use_graph:
-                if self._fwd_graph is None:
-                    self._fwd_graph = self._capture(self._forward)
-                else:
-                    wp.capture_launch(self._fwd_graph)
-            else:
-                self._forward()
+        self._replay(self._forward, "_fwd_graph")
 
     @property
     def unstable(self):
