@@ -26,6 +26,8 @@ def main(argv=None):
     p.add_argument("--seconds", type=positive(float), default=10.0)
     p.add_argument("--no_domain_rand", action="store_true")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--physics_dt", type=positive(float), default=0.001,
+                   help="physics step (s); 0.001 = PD at 1 kHz as on the robot, 0.005 = the training step")
     p.add_argument("--json", help="write per-episode metrics and the summary here")
     args = p.parse_args(argv)
     env_cfg, _ = task_registry.get_cfgs(args.task, p)
@@ -50,10 +52,12 @@ def main(argv=None):
                              num_robots=args.episodes, seed=args.seed)
     except BundleError as e:
         p.error(str(e))
-    m, _ = run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed)
+    m, _ = run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed,
+                       physics_dt=args.physics_dt)
     s = summarize(m)
     dr = "off" if args.no_domain_rand else "on"
-    print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s, plain MuJoCo 1 kHz, DR {dr}"))
+    hz = round(1.0 / args.physics_dt)
+    print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s, plain MuJoCo {hz} Hz, DR {dr}"))
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand,

@@ -32,11 +32,11 @@ def check_bundle_matches(meta, model, cfg):
     return None
 
 
-def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None):
+def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None, physics_dt=PHYSICS_DT):
     """Roll out ``episodes`` robots in parallel; return (per-episode metrics, recorder with a trace)."""
     model = load_model(cfg)
-    model.opt.timestep = PHYSICS_DT
-    decimation = int(round(runtime.dt / PHYSICS_DT))
+    model.opt.timestep = physics_dt
+    decimation = int(round(runtime.dt / physics_dt))
     n = episodes
     sim = MujocoSim(model, n, decimation, nthread=nthread)
     dr = DomainRandomizer(cfg.domain_rand, sim, model.body(cfg.asset.base_body).id, runtime.dt, seed=seed)
