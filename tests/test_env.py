@@ -131,3 +131,14 @@ def test_box_task_reference_lands_on_the_box():
             break
     assert max(heights) == pytest.approx(0.35, abs=1e-6)
     assert env.ff.gen.p_f[0, 1] == pytest.approx(0.35, abs=1e-6)
+
+
+def test_env_runs_on_warp_backend():
+    """The GPU code path (WarpSim) through the whole env, on Warp's CPU device."""
+    cfg, _ = task_registry.get_cfgs("go2_jump")
+    cfg.env.num_envs = 3
+    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="warp", sim_device="cpu")
+    for _ in range(5):
+        obs, rew, dones, extras = env.step(torch.zeros(3, env.num_actions))
+    assert torch.isfinite(obs["policy"]).all() and torch.isfinite(rew).all()
+    assert type(env.sim).__name__ == "WarpSim"
