@@ -144,7 +144,7 @@ class LeggedRobot(VecEnv):
         ids = self.reset_buf.nonzero(as_tuple=False).flatten()
         if len(ids):
             self.reset_idx(ids)
-            self._update_state()
+            self._update_state(track=False)  # the reset worlds' new state; trackers already advanced
         if self.common_step_counter % self.num_steps_per_env == 0:
             msg = self.sim.check_overflow()
             if msg:
@@ -153,7 +153,7 @@ class LeggedRobot(VecEnv):
         return self.obs, self.rew_buf, self.reset_buf, self.extras
 
     # ------------------------------------------------------------------ state
-    def _update_state(self):
+    def _update_state(self, track=True):
         s = self.sim
         self.base_pos = s.qpos[:, 0:3]
         self.base_quat = s.qpos[:, 3:7]
@@ -173,7 +173,8 @@ class LeggedRobot(VecEnv):
                                                       feet - self.base_pos[:, None, :])
         ground = self.ground_height(feet[..., 0])
         self.contact = (feet[..., 2] - self.foot_radius - ground) < 0.02
-        self.jump.update(~self.contact.any(-1), self.com_pos, self.com_vel, self.dt)
+        if track:
+            self.jump.update(~self.contact.any(-1), self.com_pos, self.com_vel, self.dt)
 
     def _check_termination(self):
         c = self.cfg.termination
@@ -229,7 +230,8 @@ class LeggedRobot(VecEnv):
                 log[f"/jump/{key}"] = summary[key][has].mean()
         log["/episode/fall_rate"] = (~self.time_out_buf[env_ids]).float().mean()
         log["/episode/nan_resets_total"] = float(self.nan_resets)
-        log["/reward/late_stage"] = float(self.reward_weights.get("sync", 0) == self.cfg.rewards.weights.get("sync", (0, 0))[1])
+        log["/reward/late_stage"] = float(self.common_step_counter // max(1, self.num_steps_per_env)
+                                          >= self.cfg.rewards.late_stage_iteration)
 
     # ------------------------------------------------------------------ reward terms (paper §3.4)
     def _compute_reward(self):
