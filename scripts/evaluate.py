@@ -38,6 +38,15 @@ def train_backend_trials(task, bundle, trials, domain_rand, sim, device, seed):
     cfg.env.num_envs = trials
     cfg.domain_rand.enabled = domain_rand
     env = task_registry.get_env_class(task)(cfg, sim_backend=sim, sim_device=device, seed=seed)
+    # the bundle's PD gains, as on the robot (see apply_bundle_gains)
+    from deploy.runtime import load_metadata
+    from legged_srl.utils.sim2sim import apply_bundle_gains
+
+    apply_bundle_gains(env.model, load_metadata(os.path.join(bundle, "policy.onnx")))
+    for name in ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange"):
+        env.dr.nom[name] = env.sim.nominal(name)
+    env.reset_idx(torch.arange(trials, device=env.device))
+    env._update_state(track=False)
     sess = ort.InferenceSession(os.path.join(bundle, "policy.onnx"), providers=["CPUExecutionProvider"])
     gen = env.ff.gen
     offset = (torch.stack([env.com_pos[:, 0], env.com_pos[:, 2]], -1) - gen.targets().com_pos).cpu().numpy()

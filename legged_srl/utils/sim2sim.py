@@ -1,7 +1,8 @@
 """sim2sim: a deploy bundle, through the deploy runtime, in plain MuJoCo (float64).
 
-The physics runs at 1 kHz with the joint PD inside it (position actuators: the PD is evaluated every
-1 ms step, as on the robot), the policy at the bundle's control rate (100 Hz). The runtime sees only
+The physics runs at 1 kHz with the joint PD inside it (position actuators with the bundle's kp, kd
+and torque limits: the PD is evaluated every 1 ms step, as on the robot), the policy at the
+bundle's control rate (100 Hz). The runtime sees only
 sensor-like inputs: the IMU's orientation and gyro, a base-velocity estimate (the IMU velocimeter),
 joint encoders. Domain randomization (the training table) is on or off.
 """
@@ -32,10 +33,22 @@ def check_bundle_matches(meta, model, cfg):
     return None
 
 
+def apply_bundle_gains(model, meta):
+    """The robot's PD is the bundle's: write its kp, kd and torque limits into the model's position
+    actuators (matched by joint name), so a bundle trained with other gains runs with its own."""
+    for i, name in enumerate(meta["joint_names"]):
+        a = model.actuator(name).id
+        kp, kd, tau = float(meta["kp"][i]), float(meta["kd"][i]), float(meta["torque_limit"][i])
+        model.actuator_gainprm[a, 0] = kp
+        model.actuator_biasprm[a, 1:3] = (-kp, -kd)
+        model.actuator_forcerange[a] = (-tau, tau)
+
+
 def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None, physics_dt=PHYSICS_DT):
     """Roll out ``episodes`` robots in parallel; return (per-episode metrics, recorder with a trace)."""
     model = load_model(cfg)
     model.opt.timestep = physics_dt
+    apply_bundle_gains(model, runtime.meta)
     decimation = int(round(runtime.dt / physics_dt))
     n = episodes
     sim = MujocoSim(model, n, decimation, nthread=nthread)

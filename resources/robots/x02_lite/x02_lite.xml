@@ -35,15 +35,15 @@
       </default>
       <default class="hip_pitch">
         <joint axis="0 1 0" range="-1.8 0.8"/>
-        <position kp="250" kv="6" forcerange="-150 150"/>
+        <position kp="400" kv="8" forcerange="-150 150"/>
       </default>
       <default class="knee">
         <joint axis="0 1 0" range="0.0 2.3"/>
-        <position kp="300" kv="8" forcerange="-180 180"/>
+        <position kp="500" kv="10" forcerange="-180 180"/>
       </default>
       <default class="ankle_pitch">
         <joint axis="0 1 0" range="-0.9 0.7"/>
-        <position kp="300" kv="10" forcerange="-80 80"/>
+        <position kp="600" kv="20" forcerange="-80 80"/>
       </default>
     </default>
   </default>
