@@ -16,6 +16,32 @@ from legged_srl.utils.cli import ArgumentParser, add_legged_gym_args  # noqa: E4
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
 
 
+def trained_gains(env, run_dir):
+    """Run (and export) with the PD gains the policy was trained with, recorded in the run's
+    config.yaml, even if the MJCF's gains have changed since."""
+    import yaml
+
+    from legged_srl.utils.sim2sim import apply_bundle_gains
+
+    path = os.path.join(run_dir, "config.yaml")
+    facts = None
+    if os.path.isfile(path):
+        with open(path) as f:
+            facts = (yaml.safe_load(f) or {}).get("model_facts")
+    if not facts:
+        print(f"note: {path} records no PD gains; using the model's current ones")
+        return
+    if facts["kp"] != env.model.actuator_gainprm[:, 0].tolist() or facts["kd"] != (-env.model.actuator_biasprm[:, 2]).tolist():
+        print("note: the model's PD gains changed since training; rolling out and exporting with the trained ones")
+        apply_bundle_gains(env.model, facts)
+        for name in ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange"):
+            env.dr.nom[name] = env.sim.nominal(name)
+        import torch
+
+        env.reset_idx(torch.arange(env.num_envs, device=env.device))
+        env._update_state(track=False)
+
+
 def main(argv=None):
     p = ArgumentParser(description="Roll out a policy and export policy.onnx + deploy.yaml.")
     add_legged_gym_args(p)
@@ -41,6 +67,7 @@ def main(argv=None):
     if args.no_domain_rand:
         env_cfg.domain_rand.enabled = False
     env = task_registry.get_env_class(args.task)(env_cfg, sim_backend=args.sim, sim_device=device)
+    trained_gains(env, os.path.dirname(path))
     cfg = rsl_rl_cfg(train_cfg)
     env.num_steps_per_env = cfg["num_steps_per_env"]
     runner = SrlRunner(env, cfg, log_dir=None, device=device)

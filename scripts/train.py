@@ -48,6 +48,7 @@ def main(argv=None):
 
     import torch
 
+    from legged_srl.sim.model import model_facts
     from legged_srl.utils.config import class_to_dict
     from legged_srl.utils.ppo import SrlRunner, apply_preset, device_of, check_checkpoint, find_checkpoint, rsl_rl_cfg
 
@@ -114,6 +115,7 @@ def main(argv=None):
         with open(os.path.join(log_dir, "config.yaml"), "w") as f:
             yaml.safe_dump({"task": args.task, "env": _plain(class_to_dict(env_cfg)),
                             "train": _plain(runner_cfg), "sim": type(env.sim).__name__, "device": device,
+                            "model_facts": _plain(model_facts(env.model, env_cfg)),
                             "resumed_from": resume_path}, f, sort_keys=False)
     print(f"{args.task}: {env.num_envs} envs on {type(env.sim).__name__} ({device}), "
           f"obs {env.n_obs}, actions {env.num_actions}, set-up {time.time() - t0:.1f} s, logs {log_dir}")
