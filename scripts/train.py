@@ -38,6 +38,8 @@ def parse(argv):
     p.add_argument("--disable_reward", action="append", default=[], metavar="NAME",
                    help="switch a reward term off by name (e.g. velocity: the w/o velocity reward ablation)")
     p.add_argument("--no_domain_rand", action="store_true", help="switch domain randomization off")
+    p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a task config value, e.g. rewards.late_stage_iteration=100 (YAML value)")
     args = p.parse_args(argv)
     return p, args
 
@@ -82,6 +84,11 @@ def main(argv=None):
         env_cfg.rewards.disabled = list(env_cfg.rewards.disabled) + [name]
     if args.no_domain_rand:
         env_cfg.domain_rand.enabled = False
+    for item in args.cfg:
+        try:
+            override(env_cfg, item)
+        except ValueError as e:
+            parser.error(str(e))
     torch.manual_seed(train_cfg.seed + rank)
 
     log_root = os.path.join(LOGS_DIR, train_cfg.runner.experiment_name)
@@ -133,6 +140,24 @@ def main(argv=None):
             print(f"\ninterrupted: checkpoint written to {path}")
         return 130
     return 0
+
+
+def override(cfg, item):
+    """Apply one SECTION.KEY=VALUE to a task config (the key must exist)."""
+    import yaml
+
+    if "=" not in item or "." not in item.split("=", 1)[0]:
+        raise ValueError(f"--cfg {item!r}: expected SECTION.KEY=VALUE")
+    path, text = item.split("=", 1)
+    *sections, key = path.split(".")
+    obj = cfg
+    for sec in sections:
+        if not hasattr(obj, sec):
+            raise ValueError(f"--cfg {item!r}: no config section {sec!r}")
+        obj = getattr(obj, sec)
+    if not hasattr(obj, key):
+        raise ValueError(f"--cfg {item!r}: {'.'.join(sections)} has no key {key!r}")
+    setattr(obj, key, yaml.safe_load(text))
 
 
 def _plain(x):

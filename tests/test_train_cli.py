@@ -59,6 +59,7 @@ def test_interrupt_writes_checkpoint():
     (["--task", "go2_jump", "--device", "tpu"], "--device 'tpu'"),
     (["--task", "go2_jump", "--disable_reward", "speed"], "reward terms are live"),
     (["--task", "go2_jump", "--resume", "--experiment_name", "test_none_here"], "no runs to resume"),
+    (["--task", "go2_jump", "--cfg", "rewards.nope=1"], "rewards has no key 'nope'"),
 ])
 def test_bad_input_one_line_exit_2(args, msg):
     r = run(*args, timeout=120)
