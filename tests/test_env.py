@@ -142,3 +142,10 @@ def test_env_runs_on_warp_backend():
         obs, rew, dones, extras = env.step(torch.zeros(3, env.num_actions))
     assert torch.isfinite(obs["policy"]).all() and torch.isfinite(rew).all()
     assert type(env.sim).__name__ == "WarpSim"
+
+
+def test_termination_term_is_minus_one_on_a_fall_only():
+    env = make_env("go2_jump", n=2)
+    env.reset_buf = torch.tensor([True, True])
+    env.time_out_buf = torch.tensor([False, True])
+    assert env._reward_termination().tolist() == [-1.0, 0.0]

@@ -243,6 +243,10 @@ class LeggedRobot(VecEnv):
             total += r * w[name]
         self.rew_buf = total.clamp_min(0.0) if self.cfg.rewards.only_positive_rewards else total
 
+    def _reward_termination(self):
+        """-1 on a fall (not a time-out). Not in the paper: weight 0 unless configured."""
+        return -(self.reset_buf & ~self.time_out_buf).float()
+
     def _reward_live(self):
         return torch.ones(self.num_envs, device=self.device)
 
