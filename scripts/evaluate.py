@@ -27,7 +27,7 @@ PAPER = {"x02": {"success": 0.985, "peak_velocity": 2.011, "jump_height": 0.127,
          "go2": {"success": 0.998}}
 
 
-def train_backend_trials(task, bundle, trials, domain_rand, sim, device, seed):
+def train_backend_trials(task, bundle, meta, trials, domain_rand, sim, device, seed):
     import numpy as np
     import onnxruntime as ort
     import torch
@@ -38,15 +38,7 @@ def train_backend_trials(task, bundle, trials, domain_rand, sim, device, seed):
     cfg.env.num_envs = trials
     cfg.domain_rand.enabled = domain_rand
     env = task_registry.get_env_class(task)(cfg, sim_backend=sim, sim_device=device, seed=seed)
-    # the bundle's PD gains, as on the robot (see apply_bundle_gains)
-    from deploy.runtime import load_metadata
-    from legged_srl.utils.sim2sim import apply_bundle_gains
-
-    apply_bundle_gains(env.model, load_metadata(os.path.join(bundle, "policy.onnx")))
-    for name in ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange"):
-        env.dr.nom[name] = env.sim.nominal(name)
-    env.reset_idx(torch.arange(trials, device=env.device))
-    env._update_state(track=False)
+    env.use_pd_gains(meta)  # the bundle's PD, as on the robot
     sess = ort.InferenceSession(os.path.join(bundle, "policy.onnx"), providers=["CPUExecutionProvider"])
     gen = env.ff.gen
     offset = (torch.stack([env.com_pos[:, 0], env.com_pos[:, 2]], -1) - gen.targets().com_pos).cpu().numpy()
@@ -106,10 +98,9 @@ def main(argv=None):
     args = p.parse_args(argv)
     env_cfg, train_cfg = task_registry.get_cfgs(args.task, p)
 
-    from deploy.runtime import BundleError, SrlRuntime, load_metadata
-    from legged_srl.sim import load_model
+    from deploy.runtime import BundleError
     from legged_srl.utils.ppo import device_of
-    from legged_srl.utils.sim2sim import check_bundle_matches, run_sim2sim, summarize
+    from legged_srl.utils.sim2sim import open_runtime, run_sim2sim, summarize
 
     try:
         device = device_of(args.device)
@@ -127,21 +118,16 @@ def main(argv=None):
         bundle = os.path.join(LOGS_DIR, train_cfg.runner.experiment_name, args.load_run, "exported")
     if not os.path.isfile(os.path.join(bundle, "policy.onnx")):
         p.error(f"no bundle at {bundle} (policy.onnx missing)")
-    model = load_model(env_cfg)
     try:
-        meta = load_metadata(os.path.join(bundle, "policy.onnx"))
-        reason = check_bundle_matches(meta, model, env_cfg)
-        if reason:
-            raise BundleError(reason)
-        names = [model.actuator(i).name for i in range(model.nu)]
-        runtime = SrlRuntime(bundle, joint_names=names, robot=meta["robot"], num_robots=args.trials, seed=args.seed)
+        runtime = open_runtime(bundle, env_cfg, args.trials, args.seed)
     except BundleError as e:
         p.error(str(e))
+    meta = runtime.meta
     dr = not args.no_domain_rand
     out = args.out or os.path.join(LOGS_DIR, "eval", f"{args.task}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}")
     os.makedirs(out, exist_ok=True)
 
-    m_train, rec_train, backend = train_backend_trials(args.task, bundle, args.trials, dr, args.sim, device, args.seed)
+    m_train, rec_train, backend = train_backend_trials(args.task, bundle, meta, args.trials, dr, args.sim, device, args.seed)
     m_s2s, rec_s2s = run_sim2sim(runtime, env_cfg, args.trials, 10.0, dr, args.seed)
     s_train, s_s2s = summarize(m_train), summarize(m_s2s)
     robot = meta["robot"].split("_")[0]

@@ -21,8 +21,6 @@ def trained_gains(env, run_dir):
     config.yaml, even if the MJCF's gains have changed since."""
     import yaml
 
-    from legged_srl.utils.sim2sim import apply_bundle_gains
-
     path = os.path.join(run_dir, "config.yaml")
     facts = None
     if os.path.isfile(path):
@@ -33,13 +31,7 @@ def trained_gains(env, run_dir):
         return
     if facts["kp"] != env.model.actuator_gainprm[:, 0].tolist() or facts["kd"] != (-env.model.actuator_biasprm[:, 2]).tolist():
         print("note: the model's PD gains changed since training; rolling out and exporting with the trained ones")
-        apply_bundle_gains(env.model, facts)
-        for name in ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange"):
-            env.dr.nom[name] = env.sim.nominal(name)
-        import torch
-
-        env.reset_idx(torch.arange(env.num_envs, device=env.device))
-        env._update_state(track=False)
+        env.use_pd_gains(facts)
 
 
 def main(argv=None):

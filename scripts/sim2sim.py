@@ -35,23 +35,15 @@ def main(argv=None):
     if not os.path.isfile(os.path.join(bundle, "policy.onnx")):
         p.error(f"no bundle at {bundle} (policy.onnx missing); export one with scripts/play.py --bundle")
 
-    from deploy.runtime import BundleError, SrlRuntime, load_metadata
-    from legged_srl.sim import load_model
-    from legged_srl.utils.sim2sim import check_bundle_matches, run_sim2sim, summarize, table
+    from deploy.runtime import BundleError
+    from legged_srl.utils.sim2sim import open_runtime, run_sim2sim, summarize, table
 
     try:
-        meta = load_metadata(os.path.join(bundle, "policy.onnx"))
-        reason = check_bundle_matches(meta, load_model(env_cfg), env_cfg)
-        if reason:
-            raise BundleError(reason)
-        if meta.get("task") != args.task:
-            print(f"note: bundle was trained on {meta.get('task')!r}, running it on {args.task!r}")
-        model = load_model(env_cfg)
-        names = [model.actuator(i).name for i in range(model.nu)]
-        runtime = SrlRuntime(bundle, joint_names=names, robot=env_cfg.asset.scene.split("/")[0],
-                             num_robots=args.episodes, seed=args.seed)
+        runtime = open_runtime(bundle, env_cfg, args.episodes, args.seed)
     except BundleError as e:
         p.error(str(e))
+    if runtime.meta.get("task") != args.task:
+        print(f"note: bundle was trained on {runtime.meta.get('task')!r}, running it on {args.task!r}")
     m, _ = run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed,
                        physics_dt=args.physics_dt)
     s = summarize(m)

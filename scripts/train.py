@@ -51,7 +51,7 @@ def main(argv=None):
     import torch
 
     from legged_srl.sim.model import model_facts
-    from legged_srl.utils.config import class_to_dict
+    from legged_srl.utils.config import class_to_dict, plain
     from legged_srl.utils.ppo import SrlRunner, apply_preset, device_of, check_checkpoint, find_checkpoint, rsl_rl_cfg
 
     world = int(os.getenv("WORLD_SIZE", "1"))
@@ -120,9 +120,9 @@ def main(argv=None):
 
         os.makedirs(log_dir, exist_ok=True)
         with open(os.path.join(log_dir, "config.yaml"), "w") as f:
-            yaml.safe_dump({"task": args.task, "env": _plain(class_to_dict(env_cfg)),
-                            "train": _plain(runner_cfg), "sim": type(env.sim).__name__, "device": device,
-                            "model_facts": _plain(model_facts(env.model, env_cfg)),
+            yaml.safe_dump({"task": args.task, "env": plain(class_to_dict(env_cfg)),
+                            "train": plain(runner_cfg), "sim": type(env.sim).__name__, "device": device,
+                            "model_facts": plain(model_facts(env.model, env_cfg)),
                             "resumed_from": resume_path}, f, sort_keys=False)
     print(f"{args.task}: {env.num_envs} envs on {type(env.sim).__name__} ({device}), "
           f"obs {env.n_obs}, actions {env.num_actions}, set-up {time.time() - t0:.1f} s, logs {log_dir}")
@@ -158,15 +158,6 @@ def override(cfg, item):
     if not hasattr(obj, key):
         raise ValueError(f"--cfg {item!r}: {'.'.join(sections)} has no key {key!r}")
     setattr(obj, key, yaml.safe_load(text))
-
-
-def _plain(x):
-    """Tuples -> lists, so the config is plain YAML."""
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    return x
 
 
 if __name__ == "__main__":

@@ -1,7 +1,6 @@
 """SLIP six-state FSM (paper §3.2), the oscillator ablation and the feedforward."""
 import numpy as np
 import pytest
-import torch
 
 from legged_srl.slip import CosineOscillator, SlipFSM
 from legged_srl.slip.feedforward import make_feedforward

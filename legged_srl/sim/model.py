@@ -59,6 +59,17 @@ def model_facts(model, cfg):
     }
 
 
+def set_pd_gains(model, facts):
+    """Write kp, kd and torque limits (``model_facts`` layout, matched by joint name) into the
+    position actuators: a policy runs with the PD it was trained with, whatever the MJCF says now."""
+    for i, name in enumerate(facts["joint_names"]):
+        a = model.actuator(name).id
+        kp, kd, tau = float(facts["kp"][i]), float(facts["kd"][i]), float(facts["torque_limit"][i])
+        model.actuator_gainprm[a, 0] = kp
+        model.actuator_biasprm[a, 1:3] = (-kp, -kd)
+        model.actuator_forcerange[a] = (-tau, tau)
+
+
 def foot_contact_heights(model, foot_sites):
     """Per foot site: its height above the ground when the foot rests on it (sphere radius, or 0
     for a sole site)."""

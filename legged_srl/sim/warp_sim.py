@@ -11,7 +11,6 @@
 """
 import warnings
 
-import mujoco
 import numpy as np
 import torch
 import warp as wp

@@ -7,7 +7,7 @@ move together (pronking; the paper's synchronization reward pairs FL/FR and RL/R
 legs. The IK turns foot targets into joint angles; joints the IK does not set keep their default.
 Targets outside the leg's reach saturate at the reach (clamp) instead of raising mid-episode.
 """
-from ..utils.xp import Arrays, namespace
+from ..utils.xp import namespace
 
 
 class Feedforward:

@@ -27,6 +27,17 @@ def class_to_dict(obj):
     return out
 
 
+def plain(x):
+    """Tuples -> lists and numpy scalars -> Python numbers, so a dict dumps as plain YAML."""
+    if isinstance(x, dict):
+        return {k: plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [plain(v) for v in x]
+    if hasattr(x, "item") and hasattr(x, "dtype"):
+        return x.item()
+    return x
+
+
 def update_class_from_dict(obj, d):
     for key, val in d.items():
         attr = getattr(obj, key, None)

@@ -4,12 +4,11 @@ import copy
 import json
 import os
 
-import numpy as np
 import torch
 
 from .. import obs as obs_decl
 from ..sim.model import model_facts
-from .config import class_to_dict
+from .config import class_to_dict, plain
 
 BUNDLE_VERSION = 1
 META_KEY = "legged_srl"
@@ -84,15 +83,5 @@ def export_bundle(actor, env, task, out_dir):
     onnx.checker.check_model(path)
     with open(os.path.join(out_dir, "deploy.yaml"), "w") as f:
         f.write("# legged_srl deploy bundle: the facts inside policy.onnx's metadata, for people.\n")
-        yaml.safe_dump(_plain(facts), f, sort_keys=False, default_flow_style=None, width=120)
+        yaml.safe_dump(plain(facts), f, sort_keys=False, default_flow_style=None, width=120)
     return facts
-
-
-def _plain(x):
-    if isinstance(x, dict):
-        return {k: _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    return x

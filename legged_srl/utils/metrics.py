@@ -12,6 +12,19 @@ import numpy as np
 from .xp import Arrays
 
 
+CONTACT_HEIGHT_M = 0.02  # a foot within this of the ground (above its resting height) is down
+
+
+def feet_down(feet_z, rest_height, ground=0.0):
+    """(..., L) bool: each foot within CONTACT_HEIGHT_M of the ground."""
+    return feet_z - rest_height - ground < CONTACT_HEIGHT_M
+
+
+def touched_down(down):
+    """(...,) the robot has landed: both feet of a biped, or at least a pair of a quadruped's."""
+    return down.all(-1) if down.shape[-1] == 2 else down.sum(-1) >= 2
+
+
 class JumpTracker:
     def __init__(self, num_envs, arr: Arrays, min_flight_s=0.05):
         self.n, self.arr, self.min_flight = num_envs, arr, float(min_flight_s)

@@ -14,41 +14,27 @@ import torch
 from .. import obs as obs_decl
 from ..sim import default_qpos, load_model
 from ..sim.domain_rand import DomainRandomizer
-from ..sim.model import foot_contact_heights, joint_qpos_adr
+from ..sim.model import foot_contact_heights, joint_qpos_adr, set_pd_gains
 from ..sim.mujoco_sim import MujocoSim
-from .metrics import EpisodeRecorder
+from .metrics import EpisodeRecorder, feet_down, touched_down
 
 PHYSICS_DT = 0.001
 
 
-def check_bundle_matches(meta, model, cfg):
-    """One-line reason if the bundle cannot drive this model, else None."""
+def open_runtime(bundle, cfg, num_robots, seed=0):
+    """The deploy runtime for a bundle on this task's model: robot and joints checked (BundleError)."""
+    from deploy.runtime import SrlRuntime
+
+    model = load_model(cfg)
     names = [model.actuator(i).name for i in range(model.nu)]
-    if meta["robot"] != cfg.asset.scene.split("/")[0]:
-        return f"bundle is for robot {meta['robot']!r}, the task's model is {cfg.asset.scene.split('/')[0]!r}"
-    if sorted(meta["joint_names"]) != sorted(names):
-        return f"bundle joints {meta['joint_names']} do not match the model's {names}"
-    if meta["obs_dim"] != obs_decl.obs_dim(len(names)):
-        return f"bundle observation size {meta['obs_dim']} != {obs_decl.obs_dim(len(names))} for {len(names)} joints"
-    return None
-
-
-def apply_bundle_gains(model, meta):
-    """The robot's PD is the bundle's: write its kp, kd and torque limits into the model's position
-    actuators (matched by joint name), so a bundle trained with other gains runs with its own."""
-    for i, name in enumerate(meta["joint_names"]):
-        a = model.actuator(name).id
-        kp, kd, tau = float(meta["kp"][i]), float(meta["kd"][i]), float(meta["torque_limit"][i])
-        model.actuator_gainprm[a, 0] = kp
-        model.actuator_biasprm[a, 1:3] = (-kp, -kd)
-        model.actuator_forcerange[a] = (-tau, tau)
+    return SrlRuntime(bundle, joint_names=names, robot=cfg.asset.scene.split("/")[0], num_robots=num_robots, seed=seed)
 
 
 def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None, physics_dt=PHYSICS_DT):
     """Roll out ``episodes`` robots in parallel; return (per-episode metrics, recorder with a trace)."""
     model = load_model(cfg)
     model.opt.timestep = physics_dt
-    apply_bundle_gains(model, runtime.meta)
+    set_pd_gains(model, runtime.meta)  # the robot runs the bundle's own PD
     decimation = int(round(runtime.dt / physics_dt))
     n = episodes
     sim = MujocoSim(model, n, decimation, nthread=nthread)
@@ -79,8 +65,8 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         dr.step(step)
         qpos = sim.qpos.numpy().astype(np.float64)
         fw = np.stack([sens(f) for f in feet], 1)
-        down = fw[..., 2] - foot_h < 0.02
-        touchdown = down.all(-1) if down.shape[1] == 2 else down.sum(-1) >= 2   # as the env does
+        down = feet_down(fw[..., 2], foot_h)
+        touchdown = touched_down(down)
         fb = obs_decl.quat_rotate_inverse(np.repeat(qpos[:, None, 3:7], len(feet), 1), fw - qpos[:, None, 0:3])
         t = gen.targets()
         rec.update(qpos[:, 3:7], sens("com_pos"), sens("com_vel"), t.com_pos, t.com_vel, fb,

@@ -17,10 +17,10 @@ from ... import obs as obs_decl
 from ...sim import default_qpos, load_model
 from ...sim.domain_rand import DomainRandomizer
 from ...sim.factory import make_sim
-from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts
+from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
 from ...slip.feedforward import make_feedforward
 from ...slip.fsm import STATES
-from ...utils.metrics import JumpTracker
+from ...utils.metrics import JumpTracker, feet_down, touched_down
 from ...utils.xp import Arrays
 
 
@@ -122,8 +122,7 @@ class LeggedRobot(VecEnv):
         a_fb = torch.clamp(actions, -1.0, 1.0)
         self.actions = a_fb
         if self.cfg.control.resync_touchdown and hasattr(self.ff.gen, "touchdown"):
-            # all feet down (Go2: either pair), seen at the end of the last step
-            self.ff.gen.touchdown = self.contact.all(-1) if self.contact.shape[1] == 2 else self.contact.sum(-1) >= 2
+            self.ff.gen.touchdown = touched_down(self.contact)  # seen at the end of the last step
         if self.cfg.terrain.box_front_x is not None and hasattr(self.ff.gen, "landing_height"):
             # the reference lands where the terrain is, one commanded distance ahead of its foot
             gen = self.ff.gen
@@ -172,7 +171,7 @@ class LeggedRobot(VecEnv):
         self.feet_base = obs_decl.quat_rotate_inverse(self.base_quat[:, None, :].expand(-1, feet.shape[1], -1),
                                                       feet - self.base_pos[:, None, :])
         ground = self.ground_height(feet[..., 0])
-        self.contact = (feet[..., 2] - self.foot_radius - ground) < 0.02
+        self.contact = feet_down(feet[..., 2], self.foot_radius, ground)
         if track:
             self.jump.update(~self.contact.any(-1), self.com_pos, self.com_vel, self.dt)
 
@@ -209,6 +208,15 @@ class LeggedRobot(VecEnv):
         self._cycle_count[env_ids] = 0
         for v in self.episode_sums.values():
             v[env_ids] = 0.0
+
+    def use_pd_gains(self, facts):
+        """Run with other PD gains (a bundle's or a run's): the model, the randomizer's nominal
+        values and every world, which is reset."""
+        set_pd_gains(self.model, facts)
+        for name in ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange"):
+            self.dr.nom[name] = self.sim.nominal(name)
+        self.reset_idx(torch.arange(self.num_envs, device=self.device))
+        self._update_state(track=False)
 
     def _scatter(self, env_ids, values):
         full = torch.zeros(self.num_envs, device=self.device)
