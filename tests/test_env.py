@@ -149,3 +149,18 @@ def test_termination_term_is_minus_one_on_a_fall_only():
     env.reset_buf = torch.tensor([True, True])
     env.time_out_buf = torch.tensor([False, True])
     assert env._reward_termination().tolist() == [-1.0, 0.0]
+
+
+def test_exp_tracking_kernel_is_positive_and_peaks_at_zero_error():
+    env = make_env("go2_jump", n=2)
+    env.step(torch.zeros(2, env.num_actions))
+    lin = {k: getattr(env, f"_reward_{k}")().clone() for k in ("velocity", "foot_pos")}
+    env.cfg.rewards.tracking_kernel = "exp"
+    vel = env._reward_velocity()
+    torch.testing.assert_close(vel, torch.exp(-(lin["velocity"] / env.cfg.rewards.sigma_velocity) ** 2))
+    foot = env._reward_foot_pos()
+    assert torch.all((foot > 0) & (foot <= 1)) and torch.all((vel > 0) & (vel <= 1))
+    assert env._tracking(torch.zeros(1), 0.5).item() == 1.0
+    env.cfg.rewards.tracking_kernel = "square"
+    with pytest.raises(ValueError, match="accepted: linear, exp"):
+        env._reward_velocity()

@@ -269,13 +269,25 @@ class LeggedRobot(VecEnv):
     def _reward_velocity(self):
         v = self.targets.com_vel
         target = torch.stack([v[:, 0], torch.zeros_like(v[:, 0]), v[:, 1]], -1)
-        return -(self.com_vel - target).norm(dim=-1)
+        return self._tracking((self.com_vel - target).norm(dim=-1), self.cfg.rewards.sigma_velocity)
 
     def _reward_sync(self):
         return -(self.q[:, self._sync_a] - self._sync_s * self.q[:, self._sync_b]).abs().sum(-1)
 
     def _reward_foot_pos(self):
-        return -(self.feet_base - self.ff.foot_targets(self.targets)).norm(dim=-1).sum(-1)
+        err = (self.feet_base - self.ff.foot_targets(self.targets)).norm(dim=-1)
+        r = self._tracking(err, self.cfg.rewards.sigma_foot_pos)
+        # the paper sums over the feet; the exp kernel is averaged so the term stays within [0, 1]
+        return r.mean(-1) if self.cfg.rewards.tracking_kernel == "exp" else r.sum(-1)
+
+    def _tracking(self, err, sigma):
+        """The paper's linear penalty -err, or the positive kernel exp(-err^2/sigma^2)."""
+        kernel = self.cfg.rewards.tracking_kernel
+        if kernel == "linear":
+            return -err
+        if kernel == "exp":
+            return torch.exp(-(err / sigma) ** 2)
+        raise ValueError(f"rewards.tracking_kernel is {kernel!r}; accepted: linear, exp")
 
     # ------------------------------------------------------------------ observations
     def _obs_values(self):

@@ -80,6 +80,11 @@ class LeggedRobotCfg(BaseConfig):
         # outweigh the live reward once episodes get long and PPO learns to fall early (seen on an H100:
         # mean episode length 875 -> 640 as the per-step total went negative).
         only_positive_rewards = True
+        # "linear": the paper's -||error|| for velocity and foot tracking. "exp": exp(-||e||^2 / sigma^2),
+        # the tracking kernel of legged_gym, positive, so following the SLIP pays more than standing.
+        tracking_kernel = "linear"
+        sigma_velocity = 0.5            # m/s, exp kernel width of the velocity term
+        sigma_foot_pos = 0.1            # m, exp kernel width of the per-foot position term
         sync_pairs = []                 # (joint, joint, sign): r_syn compares q_a with sign * q_b
 
     class termination:
