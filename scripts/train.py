@@ -39,7 +39,7 @@ def parse(argv):
                    help="switch a reward term off by name (e.g. velocity: the w/o velocity reward ablation)")
     p.add_argument("--no_domain_rand", action="store_true", help="switch domain randomization off")
     p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                   help="override a task config value, e.g. rewards.late_stage_iteration=100 (YAML value)")
+                   help="override a task or PPO config value, e.g. rewards.late_stage_iteration=100 or policy.init_noise_std=0.2 (YAML value)")
     args = p.parse_args(argv)
     return p, args
 
@@ -86,7 +86,8 @@ def main(argv=None):
         env_cfg.domain_rand.enabled = False
     for item in args.cfg:
         try:
-            override(env_cfg, item)
+            section = item.split(".", 1)[0]
+            override(train_cfg if hasattr(train_cfg, section) and not hasattr(env_cfg, section) else env_cfg, item)
         except ValueError as e:
             parser.error(str(e))
     torch.manual_seed(train_cfg.seed + rank)
