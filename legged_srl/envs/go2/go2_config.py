@@ -45,6 +45,9 @@ class Go2JumpCfg(LeggedRobotCfg):
 
     class rewards(LeggedRobotCfg.rewards):
         k_p, k_y, k_r = 0.02, 2.0, 0.02  # paper: quadruped
+        # velocity weight 2 in both stages (paper: 0.5 / 1). On an H100 with the paper's weights the Go2
+        # held > 950 but hopped 0.06 m per jump; with 2 it jumps 0.22-0.27 m for the 0.3 m command.
+        weights = {**LeggedRobotCfg.rewards.weights, "velocity": (2.0, 2.0)}
         # FL vs FR and RL vs RR, hip abduction mirrored
         sync_pairs = [(f"{a}_{j}", f"{b}_{j}", -1.0 if j == "hip" else 1.0)
                       for a, b in (("FL", "FR"), ("RL", "RR")) for j in LEG_JOINTS]

@@ -1,0 +1,83 @@
+"""Training curves of one or more runs from their tensorboard logs, as one PNG.
+
+    python scripts/plot_curves.py logs/go2_jump/RUN_A logs/go2_jump/RUN_B --out curves.png
+
+Runs given in order are read as one run continued with --resume (their iteration axes follow on);
+`--label NAME=DIR[,DIR...]` plots separate methods side by side instead. Panels: mean episode
+length (with the 950 line of the paper's "training steps"), mean reward, and the measured jump
+apex and distance per jump, each against the PPO iteration.
+"""
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from legged_srl.utils.cli import ArgumentParser  # noqa: E402
+
+PANELS = [("Train/mean_episode_length", "mean episode length"), ("Train/mean_reward", "mean reward"),
+          ("/jump/apex", "apex (m)"), ("/jump/distance", "distance per jump (m)")]
+
+
+def read_run(dirs):
+    """{tag: ([iteration], [value])} over run dirs continued one after another."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    out = {tag: ([], []) for tag, _ in PANELS}
+    for d in dirs:
+        if not os.path.isdir(d):
+            raise ValueError(f"{d!r} is not a run directory")
+        ea = EventAccumulator(d)
+        ea.Reload()
+        have = set(ea.Tags()["scalars"])
+        if "Train/mean_episode_length" not in have:
+            raise ValueError(f"{d!r} has no tensorboard training log (Train/mean_episode_length)")
+        for tag, _ in PANELS:
+            if tag in have:
+                last = out[tag][0][-1] if out[tag][0] else -1
+                for e in ea.Scalars(tag):
+                    if e.step > last:  # a resumed run repeats no iteration
+                        out[tag][0].append(e.step)
+                        out[tag][1].append(e.value)
+    return out
+
+
+def main(argv=None):
+    p = ArgumentParser(description="Plot training curves from run directories.")
+    p.add_argument("runs", nargs="*", help="run directories of one run, in resume order")
+    p.add_argument("--label", action="append", default=[], metavar="NAME=DIR[,DIR...]",
+                   help="one method's run(s); repeat to compare methods")
+    p.add_argument("--out", default="curves.png")
+    args = p.parse_args(argv)
+    groups = [(os.path.basename(args.runs[-1]), args.runs)] if args.runs else []
+    for item in args.label:
+        if "=" not in item:
+            p.error(f"--label {item!r}: expected NAME=DIR[,DIR...]")
+        name, dirs = item.split("=", 1)
+        groups.append((name, dirs.split(",")))
+    if not groups:
+        p.error("give run directories or --label NAME=DIR")
+    try:
+        data = [(name, read_run(dirs)) for name, dirs in groups]
+    except ValueError as e:
+        p.error(str(e))
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.2))
+    for ax, (tag, title) in zip(axes, PANELS):
+        for name, curves in data:
+            ax.plot(*curves[tag], label=name, lw=1)
+        if tag == "Train/mean_episode_length":
+            ax.axhline(950, color="k", ls="--", lw=0.8)
+        ax.set_title(title)
+        ax.set_xlabel("PPO iteration")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=110)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
