@@ -4,6 +4,11 @@ side by side; write JSON, a Markdown table and the paper's figures (PNG).
     python scripts/evaluate.py --task go2_jump --trials 1000             # the shipped bundle
     python scripts/evaluate.py --task x02_jump --load_run RUN --trials 200 --out logs/eval/x02
     python scripts/evaluate.py --task go2_jump --trials 5                 # CI smoke run
+    python scripts/evaluate.py --table performance --robot go2            # paper Table performance
+
+With --table performance it trains what is missing (runs perf_<method>_s<seed> under
+logs/<task>/; existing ones are reused), exports, evaluates in sim2sim and prints our numbers beside
+the paper's (legged_srl/utils/table.py).
 
 A trial is one 10 s episode; it succeeds if the robot never exceeds 30 deg pitch or roll. Jumps are
 counted per episode (flights with every foot off the ground). The training backend runs the bundle's
@@ -95,7 +100,14 @@ def main(argv=None):
     p.add_argument("--device")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", help="output folder (default logs/eval/<task>_<date_time>)")
+    p.add_argument("--table", choices=("performance",), help="reproduce a paper table instead")
+    p.add_argument("--robot", choices=("go2", "x02"), default="go2", help="with --table")
+    p.add_argument("--seeds", type=positive(int), default=3, help="with --table: seeds of SRL and RL-only")
+    p.add_argument("--max_iterations", type=positive(int), help="with --table: PPO iterations per run (task default)")
+    p.add_argument("--num_envs", type=positive(int), help="with --table: envs per training run")
     args = p.parse_args(argv)
+    if args.table:
+        return performance(p, args)
     env_cfg, train_cfg = task_registry.get_cfgs(args.task, p)
 
     from deploy.runtime import BundleError
@@ -150,6 +162,34 @@ def main(argv=None):
                    "sim2sim": {"summary": s_s2s}, "paper": paper}, fh, indent=1)
     files = plots(out, {f"training ({backend})": rec_train.trace, "sim2sim": rec_s2s.trace}, args.task)
     print(f"wrote {out}/eval.json, eval.md, " + ", ".join(os.path.basename(f) for f in files))
+    return 0
+
+
+def performance(p, args):
+    from legged_srl.utils.ppo import device_of
+    from legged_srl.utils.table import ROBOT_TASKS, performance_table
+
+    task = ROBOT_TASKS[args.robot]
+    _, train_cfg = task_registry.get_cfgs(task)
+    try:
+        device = device_of(args.device)
+    except ValueError as e:
+        p.error(str(e))
+    trials = args.trials
+    try:
+        rows, md = performance_table(ROOT, os.path.join(LOGS_DIR, train_cfg.runner.experiment_name), args.robot,
+                                     args.seeds, args.max_iterations or train_cfg.runner.max_iterations,
+                                     args.num_envs, trials, device)
+    except RuntimeError as e:
+        p.error(str(e))
+    out = args.out or os.path.join(LOGS_DIR, "eval", f"performance_{args.robot}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}")
+    os.makedirs(out, exist_ok=True)
+    print(md)
+    with open(os.path.join(out, "performance.md"), "w") as fh:
+        fh.write(md + "\n")
+    with open(os.path.join(out, "performance.json"), "w") as fh:
+        json.dump({"robot": args.robot, "trials": trials, "rows": rows}, fh, indent=1)
+    print(f"wrote {out}/performance.json, performance.md")
     return 0
 
 

@@ -13,32 +13,10 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from legged_srl.utils.cli import ArgumentParser  # noqa: E402
+from legged_srl.utils.curves import CONVERGED_LENGTH, read_run  # noqa: E402
 
 PANELS = [("Train/mean_episode_length", "mean episode length"), ("Train/mean_reward", "mean reward"),
           ("/jump/apex", "apex (m)"), ("/jump/distance", "distance per jump (m)")]
-
-
-def read_run(dirs):
-    """{tag: ([iteration], [value])} over run dirs continued one after another."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
-    out = {tag: ([], []) for tag, _ in PANELS}
-    for d in dirs:
-        if not os.path.isdir(d):
-            raise ValueError(f"{d!r} is not a run directory")
-        ea = EventAccumulator(d)
-        ea.Reload()
-        have = set(ea.Tags()["scalars"])
-        if "Train/mean_episode_length" not in have:
-            raise ValueError(f"{d!r} has no tensorboard training log (Train/mean_episode_length)")
-        for tag, _ in PANELS:
-            if tag in have:
-                last = out[tag][0][-1] if out[tag][0] else -1
-                for e in ea.Scalars(tag):
-                    if e.step > last:  # a resumed run repeats no iteration
-                        out[tag][0].append(e.step)
-                        out[tag][1].append(e.value)
-    return out
 
 
 def main(argv=None):
@@ -57,7 +35,7 @@ def main(argv=None):
     if not groups:
         p.error("give run directories or --label NAME=DIR")
     try:
-        data = [(name, read_run(dirs)) for name, dirs in groups]
+        data = [(name, read_run(dirs, [tag for tag, _ in PANELS])) for name, dirs in groups]
     except ValueError as e:
         p.error(str(e))
     import matplotlib
@@ -69,7 +47,7 @@ def main(argv=None):
         for name, curves in data:
             ax.plot(*curves[tag], label=name, lw=1)
         if tag == "Train/mean_episode_length":
-            ax.axhline(950, color="k", ls="--", lw=0.8)
+            ax.axhline(CONVERGED_LENGTH, color="k", ls="--", lw=0.8)
         ax.set_title(title)
         ax.set_xlabel("PPO iteration")
     axes[0].legend(fontsize=7)

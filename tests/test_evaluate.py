@@ -19,3 +19,35 @@ def test_evaluate_writes_outputs(tmp_path):
         assert 0.0 <= s["success"] <= 1.0 and s["jump_distance_commanded"] == s["jump_distance_commanded"]
     assert "| success rate |" in (tmp_path / "eval.md").read_text()
     assert (tmp_path / "velocity.png").stat().st_size > 10_000
+
+
+def test_converged_iteration_needs_the_length_to_stay_above_950():
+    from legged_srl.utils.curves import converged_iteration
+
+    assert converged_iteration([0, 1, 2, 3, 4], [500, 960, 940, 970, 990]) == 3
+    assert converged_iteration([0, 1, 2], [960, 970, 900]) is None
+    assert converged_iteration([], []) is None
+
+
+def test_performance_table_trains_what_is_missing_then_reuses(tmp_path):
+    logs, out = tmp_path / "logs", tmp_path / "out"
+    cmd = [sys.executable, os.path.join(ROOT, "scripts", "evaluate.py"), "--table", "performance", "--robot", "go2",
+           "--seeds", "1", "--max_iterations", "2", "--num_envs", "8", "--trials", "2", "--device", "cpu", "--out", str(out)]
+    env = {**os.environ, "LEGGED_SRL_LOGS": str(logs)}
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
+    assert r.returncode == 0, r.stderr[-2000:]
+    rows = json.loads((out / "performance.json").read_text())["rows"]
+    assert [x["key"] for x in rows] == ["srl", "rlonly", "sliponly", "nofsm", "novel"]
+    runs = sorted(os.listdir(logs / "go2_jump"))
+    for key in ("srl", "rlonly", "nofsm", "novel"):
+        assert any(d.endswith(f"_perf_{key}_s0") for d in runs), runs
+    for x in rows:
+        assert all(0.0 <= s <= 1.0 for s in x["success"]) and len(x["success"]) == 1
+        assert x["paper_success"] > 0.6
+        assert all(s is None or s > 0 for s in x["training_steps"])   # 2 iterations: "not reached"
+    md = (out / "performance.md").read_text()
+    assert "| SRL |" in md and "| 0.998 |" in md and "no training" in md
+    # a second call takes the existing runs instead of training again
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
+    assert r.returncode == 0 and "training go2_jump" not in r.stdout and r.stdout.count("using ") == 4
+    assert sorted(os.listdir(logs / "go2_jump")) == runs

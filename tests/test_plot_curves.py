@@ -3,8 +3,6 @@ import os
 import subprocess
 import sys
 
-import pytest
-
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "scripts"))
 import plot_curves  # noqa: E402
@@ -24,7 +22,7 @@ def test_resumed_runs_join_and_png_is_written(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     write_run(a, range(0, 5))
     write_run(b, range(3, 8))   # a resume repeats iterations 3, 4: kept once
-    curves = plot_curves.read_run([str(a), str(b)])
+    curves = plot_curves.read_run([str(a), str(b)], [t for t, _ in plot_curves.PANELS])
     assert curves["Train/mean_episode_length"][0] == list(range(8))
     assert curves["/jump/distance"] == ([], [])
     out = tmp_path / "c.png"

@@ -1,0 +1,41 @@
+"""Training curves from a run's tensorboard log, and the paper's "training steps"."""
+import os
+
+EPISODE_LENGTH = "Train/mean_episode_length"
+CONVERGED_LENGTH = 950   # paper §4: converged = mean episode length consistently above 950 of 1000
+
+
+def read_run(dirs, tags=(EPISODE_LENGTH,), require=True):
+    """{tag: ([iteration], [value])} over run dirs continued one after another (--resume). With
+    require, a dir without an episode-length log is an error; else it adds nothing (no episode ended)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    out = {tag: ([], []) for tag in tags}
+    for d in dirs:
+        if not os.path.isdir(d):
+            raise ValueError(f"{d!r} is not a run directory")
+        ea = EventAccumulator(d)
+        ea.Reload()
+        have = set(ea.Tags()["scalars"])
+        if require and EPISODE_LENGTH not in have:
+            raise ValueError(f"{d!r} has no tensorboard training log ({EPISODE_LENGTH})")
+        for tag in tags:
+            if tag in have:
+                last = out[tag][0][-1] if out[tag][0] else -1
+                for e in ea.Scalars(tag):
+                    if e.step > last:  # a resumed run repeats no iteration
+                        out[tag][0].append(e.step)
+                        out[tag][1].append(e.value)
+    return out
+
+
+def converged_iteration(iterations, lengths, threshold=CONVERGED_LENGTH):
+    """The first iteration from which the mean episode length stays above threshold to the end of
+    the log; None if it never does."""
+    first = None
+    for it, v in zip(iterations, lengths):
+        if v > threshold:
+            first = it if first is None else first
+        else:
+            first = None
+    return first

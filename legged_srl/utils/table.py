@@ -1,0 +1,165 @@
+"""The paper's Table performance on our stack: baselines and ablations trained, then evaluated.
+
+Each method is a set of train.py flags. "Training steps" are env steps until the mean episode
+length stays above 950 (``curves.converged_iteration``) — reported per seed, mean and spread;
+"success" is the share of sim2sim trials (plain MuJoCo, DR on, 10 s) without a fall, of the last
+checkpoint. SLIP-only is the feedforward with k_b = 0 (a zero policy, no learning): our stand-in for
+the paper's SLIP-based MPC row, named as what it is.
+"""
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+from .curves import converged_iteration, read_run
+
+ROBOT_TASKS = {"go2": "go2_jump", "x02": "x02_jump"}
+
+# name, key (run-name part), train.py flags (None: no training), paper (steps 1e6, success) per robot
+METHODS = [
+    ("SRL", "srl", [], {"x02": (5.7, 0.985), "go2": (1.1, 0.998)}),
+    ("RL-only (PPO, no SLIP feedforward)", "rlonly", ["--feedforward", "none"], {"x02": (7.2, 0.913), "go2": (3.8, 0.957)}),
+    ("SLIP-only (k_b = 0, no learning; paper: SLIP-based MPC)", "sliponly", None,
+     {"x02": (None, 0.680), "go2": (None, 0.752)}),
+    ("w/o FSM (cosine oscillator)", "nofsm", ["--feedforward", "oscillator"], {"x02": (7.5, 0.803), "go2": (3.8, 0.886)}),
+    ("w/o velocity reward", "novel", ["--disable_reward", "velocity"], {"x02": (6.2, 0.895), "go2": (1.6, 0.912)}),
+]
+MULTI_SEED = ("srl", "rlonly")   # >= 3 seeds for these (issue spec), one for each ablation
+
+
+def run_name(key, seed):
+    return f"perf_{key}_s{seed}"
+
+
+def find_run(log_root, name):
+    """The newest run dir whose name ends with _<name> and that holds a checkpoint, else None."""
+    if not os.path.isdir(log_root):
+        return None
+    runs = sorted(d for d in os.listdir(log_root) if d.endswith("_" + name)
+                  and any(f.startswith("model_") for f in os.listdir(os.path.join(log_root, d))))
+    return os.path.join(log_root, runs[-1]) if runs else None
+
+
+def train(root, task, name, flags, seed, max_iterations, num_envs, device):
+    """Train one run with scripts/train.py (a subprocess: a clean process per run)."""
+    cmd = [sys.executable, os.path.join(root, "scripts", "train.py"), "--task", task, "--run_name", name,
+           "--seed", str(seed), "--max_iterations", str(max_iterations), "--headless", *flags]
+    if num_envs:
+        cmd += ["--num_envs", str(num_envs)]
+    if device:
+        cmd += ["--device", device]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode:
+        last = r.stderr.strip().splitlines()[-1] if r.stderr.strip() else f"exit {r.returncode}"
+        raise RuntimeError(f"training {name} failed: {last}")
+
+
+def training_steps(run_dir):
+    """Env steps until the mean episode length stays > 950 (None: not reached), from the run's log."""
+    import yaml
+
+    with open(os.path.join(run_dir, "config.yaml")) as f:
+        cfg = yaml.safe_load(f)
+    per_iter = cfg["env"]["env"]["num_envs"] * cfg["train"]["num_steps_per_env"]
+    it, length = read_run([run_dir], require=False)["Train/mean_episode_length"]
+    first = converged_iteration(it, length)
+    return None if first is None else (first + 1) * per_iter
+
+
+def zero_policy_bundle(task, out, device="cpu"):
+    """A bundle whose policy always outputs 0: the SLIP feedforward alone (k_b = 0 in effect)."""
+    import torch
+
+    from .export import export_bundle
+    from .ppo import SrlRunner, rsl_rl_cfg
+    from .task_registry import task_registry
+
+    env_cfg, train_cfg = task_registry.get_cfgs(task)
+    env_cfg.env.num_envs = 1
+    env = task_registry.get_env_class(task)(env_cfg, sim_backend="mujoco", sim_device=device)
+    runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=None, device=device)
+    actor = runner.alg.get_policy()
+    last = [m for m in actor.mlp.modules() if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.zero_()
+    export_bundle(actor, env, task, out)
+    return out
+
+
+def sim2sim_success(bundle, task, trials, seed):
+    from .sim2sim import open_runtime, run_sim2sim, summarize
+    from .task_registry import task_registry
+
+    env_cfg, _ = task_registry.get_cfgs(task)
+    runtime = open_runtime(bundle, env_cfg, trials, seed)
+    metrics, _ = run_sim2sim(runtime, env_cfg, trials, 10.0, True, seed)
+    return summarize(metrics)["success"]
+
+
+def export_run(root, task, run_dir, device):
+    """Export the run's last checkpoint with play.py (it applies the run's trained PD gains)."""
+    cmd = [sys.executable, os.path.join(root, "scripts", "play.py"), "--task", task, "--experiment_name",
+           os.path.basename(os.path.dirname(run_dir)), "--load_run", os.path.basename(run_dir), "--steps", "1"]
+    if device:
+        cmd += ["--device", device]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode:
+        raise RuntimeError(f"export of {run_dir} failed: {r.stderr.strip().splitlines()[-1] if r.stderr.strip() else r.returncode}")
+    return os.path.join(run_dir, "exported")
+
+
+def mean_spread(values):
+    v = [x for x in values if x is not None]
+    if not v:
+        return None, None
+    return float(np.mean(v)), float(np.max(v) - np.min(v)) if len(v) > 1 else 0.0
+
+
+def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, trials, device, log=print):
+    """Train what is missing (runs named perf_<method>_s<seed>), evaluate, return (rows, markdown)."""
+    task = ROBOT_TASKS[robot]
+    rows = []
+    for label, key, flags, paper in METHODS:
+        steps, success, runs = [], [], []
+        if flags is None:
+            bundle = zero_policy_bundle(task, os.path.join(log_root, "perf_sliponly_bundle"))
+            success.append(sim2sim_success(bundle, task, trials, 0))
+        else:
+            for seed in range(seeds if key in MULTI_SEED else 1):
+                name = run_name(key, seed)
+                run = find_run(log_root, name)
+                if run is None:
+                    log(f"training {task} {name} ({max_iterations} iterations) ...")
+                    train(root, task, name, flags, seed, max_iterations, num_envs, device)
+                    run = find_run(log_root, name)
+                else:
+                    log(f"using {run}")
+                runs.append(run)
+                steps.append(training_steps(run))
+                success.append(sim2sim_success(export_run(root, task, run, device), task, trials, seed))
+        rows.append({"method": label, "key": key, "runs": runs, "training_steps": steps, "success": success,
+                     "paper_steps_M": paper[robot][0], "paper_success": paper[robot][1]})
+    return rows, markdown(rows, robot, trials)
+
+
+def markdown(rows, robot, trials):
+    fmt = lambda v, f: "n/a" if v is None else f.format(v)  # noqa: E731
+    lines = [f"| {robot}: method | training steps (M), ours | paper | success ({trials} sim2sim trials, DR), ours | paper |",
+             "|---|---|---|---|---|"]
+    for r in rows:
+        s_mean, s_spread = mean_spread([None if s is None else s / 1e6 for s in r["training_steps"]])
+        c_mean, c_spread = mean_spread(r["success"])
+        n = len(r["training_steps"])
+        if r["key"] == "sliponly":
+            steps = "no training"
+        elif s_mean is None:
+            steps = "not reached"
+        else:
+            reached = sum(s is not None for s in r["training_steps"])
+            steps = f"{s_mean:.1f} ± {s_spread / 2:.1f}" if n > 1 else f"{s_mean:.1f}"
+            steps += f" ({reached}/{n} seeds)" if n > 1 else ""
+        succ = f"{c_mean:.3f} ± {c_spread / 2:.3f}" if len(r["success"]) > 1 else fmt(c_mean, "{:.3f}")
+        lines.append(f"| {r['method']} | {steps} | {fmt(r['paper_steps_M'], '{:.1f}')} | {succ} | {r['paper_success']:.3f} |")
+    return "\n".join(lines)
