@@ -120,16 +120,13 @@ def main(argv=None):
         p.error(str(e))
     bundle = args.bundle or os.path.join(ROOT, "deploy", "policies", args.task)
     if args.load_run:
-        import subprocess
+        from legged_srl.utils.table import export_run
 
-        r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "play.py"), "--task", args.task, "--load_run",
-                            args.load_run, "--checkpoint", str(args.checkpoint), "--device", device, "--steps", "1"],
-                           capture_output=True, text=True)
-        if r.returncode:
-            p.error(r.stderr.strip().splitlines()[-1] if r.stderr.strip() else "play.py failed")
-        bundle = os.path.join(LOGS_DIR, train_cfg.runner.experiment_name, args.load_run, "exported")
-    if not os.path.isfile(os.path.join(bundle, "policy.onnx")):
-        p.error(f"no bundle at {bundle} (policy.onnx missing)")
+        try:
+            bundle = export_run(ROOT, args.task, os.path.join(LOGS_DIR, train_cfg.runner.experiment_name, args.load_run),
+                                device, args.checkpoint)
+        except RuntimeError as e:
+            p.error(str(e))
     try:
         runtime = open_runtime(bundle, env_cfg, args.trials, args.seed)
     except BundleError as e:
@@ -175,11 +172,10 @@ def performance(p, args):
         device = device_of(args.device)
     except ValueError as e:
         p.error(str(e))
-    trials = args.trials
     try:
         rows, md = performance_table(ROOT, os.path.join(LOGS_DIR, train_cfg.runner.experiment_name), args.robot,
                                      args.seeds, args.max_iterations or train_cfg.runner.max_iterations,
-                                     args.num_envs, trials, device)
+                                     args.num_envs, args.trials, device)
     except RuntimeError as e:
         p.error(str(e))
     out = args.out or os.path.join(LOGS_DIR, "eval", f"performance_{args.robot}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}")
@@ -188,7 +184,7 @@ def performance(p, args):
     with open(os.path.join(out, "performance.md"), "w") as fh:
         fh.write(md + "\n")
     with open(os.path.join(out, "performance.json"), "w") as fh:
-        json.dump({"robot": args.robot, "trials": trials, "rows": rows}, fh, indent=1)
+        json.dump({"robot": args.robot, "trials": args.trials, "rows": rows}, fh, indent=1)
     print(f"wrote {out}/performance.json, performance.md")
     return 0
 

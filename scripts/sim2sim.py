@@ -32,8 +32,6 @@ def main(argv=None):
     args = p.parse_args(argv)
     env_cfg, _ = task_registry.get_cfgs(args.task, p)
     bundle = args.bundle or os.path.join(ROOT, "deploy", "policies", args.task)
-    if not os.path.isfile(os.path.join(bundle, "policy.onnx")):
-        p.error(f"no bundle at {bundle} (policy.onnx missing); export one with scripts/play.py --bundle")
 
     from deploy.runtime import BundleError
     from legged_srl.utils.sim2sim import open_runtime, run_sim2sim, summarize, table

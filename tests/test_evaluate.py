@@ -41,6 +41,8 @@ def test_performance_table_trains_what_is_missing_then_reuses(tmp_path):
     runs = sorted(os.listdir(logs / "go2_jump"))
     for key in ("srl", "rlonly", "nofsm", "novel"):
         assert any(d.endswith(f"_perf_{key}_s0") for d in runs), runs
+    assert len(runs) == 4, runs   # only runs there: the SLIP-only bundle lives under logs/eval/
+    assert (logs / "eval" / "go2_jump_sliponly_bundle" / "policy.onnx").is_file()
     for x in rows:
         assert all(0.0 <= s <= 1.0 for s in x["success"]) and len(x["success"]) == 1
         assert x["paper_success"] > 0.6

@@ -7,6 +7,7 @@ sensor-like inputs: the IMU's orientation and gyro, a base-velocity estimate (th
 joint encoders. Domain randomization (the training table) is on or off.
 """
 import math
+import os
 
 import numpy as np
 import torch
@@ -22,9 +23,12 @@ PHYSICS_DT = 0.001
 
 
 def open_runtime(bundle, cfg, num_robots, seed=0):
-    """The deploy runtime for a bundle on this task's model: robot and joints checked (BundleError)."""
-    from deploy.runtime import SrlRuntime
+    """The deploy runtime for a bundle on this task's model: the bundle present, robot and joints
+    checked (BundleError)."""
+    from deploy.runtime import BundleError, SrlRuntime
 
+    if not os.path.isfile(os.path.join(bundle, "policy.onnx")):
+        raise BundleError(f"no bundle at {bundle} (policy.onnx missing); export one with scripts/play.py --bundle")
     model = load_model(cfg)
     names = [model.actuator(i).name for i in range(model.nu)]
     return SrlRuntime(bundle, joint_names=names, robot=cfg.asset.scene.split("/")[0], num_robots=num_robots, seed=seed)

@@ -49,10 +49,15 @@ def train(root, task, name, flags, seed, max_iterations, num_envs, device):
         cmd += ["--num_envs", str(num_envs)]
     if device:
         cmd += ["--device", device]
+    _run(cmd, f"training {name}")
+
+
+def _run(cmd, what):
+    """Run a script; RuntimeError with its last stderr line (its one-line error) if it fails."""
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode:
         last = r.stderr.strip().splitlines()[-1] if r.stderr.strip() else f"exit {r.returncode}"
-        raise RuntimeError(f"training {name} failed: {last}")
+        raise RuntimeError(f"{what} failed: {last}")
 
 
 def training_steps(run_dir):
@@ -98,15 +103,15 @@ def sim2sim_success(bundle, task, trials, seed):
     return summarize(metrics)["success"]
 
 
-def export_run(root, task, run_dir, device):
-    """Export the run's last checkpoint with play.py (it applies the run's trained PD gains)."""
+def export_run(root, task, run_dir, device, checkpoint=-1):
+    """Export a run's checkpoint (-1: the last) with play.py, which applies the run's trained PD
+    gains; return the bundle folder."""
     cmd = [sys.executable, os.path.join(root, "scripts", "play.py"), "--task", task, "--experiment_name",
-           os.path.basename(os.path.dirname(run_dir)), "--load_run", os.path.basename(run_dir), "--steps", "1"]
+           os.path.basename(os.path.dirname(run_dir)), "--load_run", os.path.basename(run_dir),
+           "--checkpoint", str(checkpoint), "--steps", "1"]
     if device:
         cmd += ["--device", device]
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode:
-        raise RuntimeError(f"export of {run_dir} failed: {r.stderr.strip().splitlines()[-1] if r.stderr.strip() else r.returncode}")
+    _run(cmd, f"export of {run_dir}")
     return os.path.join(run_dir, "exported")
 
 
@@ -124,7 +129,8 @@ def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, tr
     for label, key, flags, paper in METHODS:
         steps, success, runs = [], [], []
         if flags is None:
-            bundle = zero_policy_bundle(task, os.path.join(log_root, "perf_sliponly_bundle"))
+            # beside the evaluations, not among the runs (where play.py would take it for the latest run)
+            bundle = zero_policy_bundle(task, os.path.join(os.path.dirname(log_root), "eval", f"{task}_sliponly_bundle"))
             success.append(sim2sim_success(bundle, task, trials, 0))
         else:
             for seed in range(seeds if key in MULTI_SEED else 1):
