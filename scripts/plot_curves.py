@@ -13,9 +13,9 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from legged_srl.utils.cli import ArgumentParser  # noqa: E402
-from legged_srl.utils.curves import CONVERGED_LENGTH, read_run  # noqa: E402
+from legged_srl.utils.curves import CONVERGED_LENGTH, EPISODE_LENGTH, read_run  # noqa: E402
 
-PANELS = [("Train/mean_episode_length", "mean episode length"), ("Train/mean_reward", "mean reward"),
+PANELS = [(EPISODE_LENGTH, "mean episode length"), ("Train/mean_reward", "mean reward"),
           ("/jump/apex", "apex (m)"), ("/jump/distance", "distance per jump (m)")]
 
 
@@ -46,7 +46,7 @@ def main(argv=None):
     for ax, (tag, title) in zip(axes, PANELS):
         for name, curves in data:
             ax.plot(*curves[tag], label=name, lw=1)
-        if tag == "Train/mean_episode_length":
+        if tag == EPISODE_LENGTH:
             ax.axhline(CONVERGED_LENGTH, color="k", ls="--", lw=0.8)
         ax.set_title(title)
         ax.set_xlabel("PPO iteration")

@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from .curves import converged_iteration, read_run
+from .curves import EPISODE_LENGTH, converged_iteration, read_run
 
 ROBOT_TASKS = {"go2": "go2_jump", "x02": "x02_jump"}
 
@@ -67,7 +67,7 @@ def training_steps(run_dir):
     with open(os.path.join(run_dir, "config.yaml")) as f:
         cfg = yaml.safe_load(f)
     per_iter = cfg["env"]["env"]["num_envs"] * cfg["train"]["num_steps_per_env"]
-    it, length = read_run([run_dir], require=False)["Train/mean_episode_length"]
+    it, length = read_run([run_dir], require=False)[EPISODE_LENGTH]
     first = converged_iteration(it, length)
     return None if first is None else (first + 1) * per_iter
 
