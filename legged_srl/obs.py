@@ -95,9 +95,9 @@ def noise_vector(n_joints, terms=OBS_TERMS, like=None):
     vec = np.concatenate([np.full(t.dim(n_joints), t.noise * t.scale) for t in terms])
     if like is None or namespace(like) is np:
         return vec
-    import torch
+    from .utils.xp import Arrays
 
-    return torch.as_tensor(vec, dtype=like.dtype, device=like.device)
+    return Arrays.like(like).asarray(vec)
 
 
 def declaration(n_joints, terms=OBS_TERMS):

@@ -164,3 +164,34 @@ def test_exp_tracking_kernel_is_positive_and_peaks_at_zero_error():
     env.cfg.rewards.tracking_kernel = "square"
     with pytest.raises(ValueError, match="accepted: linear, exp"):
         env._reward_velocity()
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_masked_step_matches_indexed_step(task):
+    """The GPU step (masked resets and DR over all worlds, no host reads, as captured in a CUDA
+    graph) computes what the CPU step (index resets) does: same backend, same actions, time-outs
+    and falls in the run. DR off and no joint noise, so the comparison does not depend on how
+    many random numbers either path draws; the privileged observation is noise-free."""
+    envs = []
+    for sync_free in (False, True):
+        cfg, _ = task_registry.get_cfgs(task)
+        cfg.env.num_envs = 4
+        cfg.domain_rand.enabled = False
+        cfg.init_state.joint_noise = 0.0
+        env = task_registry.get_env_class(task)(cfg, sim_backend="warp", sim_device="cpu")
+        env._sync_free = sync_free
+        env.episode_length_buf = torch.tensor([0, 990, 995, 0])   # two time-outs within the run
+        envs.append(env)
+    gen = torch.Generator().manual_seed(0)
+    resets = 0
+    for i in range(40):
+        a = torch.rand(4, envs[0].num_actions, generator=gen) * 2 - 1
+        a[3] = 1.0 if i < 20 else -1.0   # world 3 is driven to its joint limits
+        out = [env.step(a) for env in envs]
+        (o0, r0, d0, e0), (o1, r1, d1, e1) = out
+        torch.testing.assert_close(o1["privileged"], o0["privileged"], atol=1e-4, rtol=1e-4)
+        torch.testing.assert_close(r1, r0, atol=1e-4, rtol=1e-4)
+        assert torch.equal(d0, d1) and torch.equal(e0["time_outs"], e1["time_outs"])
+        resets += int(d0.sum())
+    assert resets >= 2
+    torch.testing.assert_close(envs[1].sim.qpos, envs[0].sim.qpos, atol=1e-4, rtol=1e-4)

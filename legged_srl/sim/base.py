@@ -47,6 +47,24 @@ class Sim:
     def set_qvel(self, env_ids: torch.Tensor, qvel: torch.Tensor): raise NotImplementedError
     def write_field(self, name: str, env_ids: torch.Tensor, values: torch.Tensor): raise NotImplementedError
 
+    # --- masked variants: full (N, ...) values, applied where the (N,) bool mask is set ----------
+    # The training step uses these; on the GPU they never read the mask on the host (WarpSim
+    # overrides them with device-side selects). Here: index conversion, free on the CPU.
+    def reset_masked(self, mask, qpos, qvel):
+        idx = as_index(mask, self.num_envs, self.device)
+        if len(idx):
+            self.reset(idx, qpos[idx], qvel[idx])
+
+    def set_qvel_masked(self, mask, qvel):
+        idx = as_index(mask, self.num_envs, self.device)
+        if len(idx):
+            self.set_qvel(idx, qvel[idx])
+
+    def write_field_masked(self, name, mask, values):
+        idx = as_index(mask, self.num_envs, self.device)
+        if len(idx):
+            self.write_field(name, idx, values[idx])
+
     # --- shared --------------------------------------------------------------------------------
     def sensor(self, name):
         """(N, dim) view of one sensor's data."""

@@ -51,7 +51,7 @@ class DomainRandomizer:
         self.motor_strength, self.motor_offset = o(self.n, self.nu), z(self.n, self.nu)
         self.kp_scale, self.kd_scale = o(self.n, self.nu), o(self.n, self.nu)
         self.gravity_delta = z(self.n, 3)
-        self.pushes = 0
+        self.pushes = torch.zeros((), dtype=torch.long, device=self.dev)  # pushes applied so far
 
     def _u(self, lo_hi, *shape):
         lo, hi = (float(v) for v in lo_hi)
@@ -62,81 +62,87 @@ class DomainRandomizer:
         return bool(self.cfg.enabled)
 
     def sample(self, env_ids):
-        """Draw new parameters for env_ids (long tensor) and write them into the model."""
-        k = len(env_ids)
-        if k == 0:
-            return
-        c = self.cfg
-        if self.enabled:
-            self.mass_delta[env_ids] = self._u(c.base_mass_delta_kg, k)
-            self.com_offset[env_ids] = self._u(c.com_offset_m, k, 3)
-            self.friction[env_ids] = self._u(c.friction, k)
-            self.restitution[env_ids] = self._u(c.restitution, k)
-            self.motor_strength[env_ids] = self._u(c.motor_strength, k, self.nu)
-            self.motor_offset[env_ids] = self._u(c.motor_offset_rad, k, self.nu)
-            self.kp_scale[env_ids] = self._u(c.kp_scale, k, self.nu)
-            self.kd_scale[env_ids] = self._u(c.kd_scale, k, self.nu)
-        self.gravity_delta[env_ids] = 0.0
-        self._write(env_ids)
+        """Draw new parameters for env_ids (indices or an (N,) bool mask) and write them into the model.
 
-    def _write(self, ids):
-        k, nom, s = len(ids), self.nom, self.sim
-        mass = nom["body_mass"].repeat(k, 1)
-        mass[:, self.base] += self.mass_delta[ids]
-        s.write_field("body_mass", ids, mass)
-        ipos = nom["body_ipos"].repeat(k, 1, 1)
-        ipos[:, self.base] += self.com_offset[ids]
-        s.write_field("body_ipos", ids, ipos)
-        fr = nom["geom_friction"].repeat(k, 1, 1)
-        fr[:, :, 0] = self.friction[ids, None]
-        s.write_field("geom_friction", ids, fr)
-        sr = nom["geom_solref"].repeat(k, 1, 1)
+        Masked throughout: values are drawn for every env and kept where the mask is set, so a
+        training step never reads the mask on the host (no sync; CUDA-graph capturable)."""
+        m = self._mask(env_ids)
+        c, n, nu = self.cfg, self.n, self.nu
+        keep = lambda new, old: torch.where(m.view((n,) + (1,) * (old.dim() - 1)), new, old)  # noqa: E731
         if self.enabled:
-            sr[:, :, 1] = restitution_to_dampratio(self.restitution[ids], float(self.cfg.min_dampratio))[:, None]
-        s.write_field("geom_solref", ids, sr)
-        ms, kps, kds, off = self.motor_strength[ids], self.kp_scale[ids], self.kd_scale[ids], self.motor_offset[ids]
+            self.mass_delta.copy_(keep(self._u(c.base_mass_delta_kg, n), self.mass_delta))
+            self.com_offset.copy_(keep(self._u(c.com_offset_m, n, 3), self.com_offset))
+            self.friction.copy_(keep(self._u(c.friction, n), self.friction))
+            self.restitution.copy_(keep(self._u(c.restitution, n), self.restitution))
+            self.motor_strength.copy_(keep(self._u(c.motor_strength, n, nu), self.motor_strength))
+            self.motor_offset.copy_(keep(self._u(c.motor_offset_rad, n, nu), self.motor_offset))
+            self.kp_scale.copy_(keep(self._u(c.kp_scale, n, nu), self.kp_scale))
+            self.kd_scale.copy_(keep(self._u(c.kd_scale, n, nu), self.kd_scale))
+        self.gravity_delta.copy_(keep(torch.zeros_like(self.gravity_delta), self.gravity_delta))
+        self._write(m)
+
+    def _mask(self, env_ids):
+        if isinstance(env_ids, torch.Tensor) and env_ids.dtype == torch.bool:
+            return env_ids
+        m = torch.zeros(self.n, dtype=torch.bool, device=self.dev)
+        m[torch.as_tensor(env_ids, device=self.dev).long()] = True
+        return m
+
+    def _write(self, m):
+        """Write the model fields of the masked worlds from the current parameters."""
+        n, nom, s = self.n, self.nom, self.sim
+        mass = nom["body_mass"].repeat(n, 1)
+        mass[:, self.base] += self.mass_delta
+        s.write_field_masked("body_mass", m, mass)
+        ipos = nom["body_ipos"].repeat(n, 1, 1)
+        ipos[:, self.base] += self.com_offset
+        s.write_field_masked("body_ipos", m, ipos)
+        fr = nom["geom_friction"].repeat(n, 1, 1)
+        fr[:, :, 0] = self.friction[:, None]
+        s.write_field_masked("geom_friction", m, fr)
+        sr = nom["geom_solref"].repeat(n, 1, 1)
+        if self.enabled:
+            sr[:, :, 1] = restitution_to_dampratio(self.restitution, float(self.cfg.min_dampratio))[:, None]
+        s.write_field_masked("geom_solref", m, sr)
+        ms, kps, kds, off = self.motor_strength, self.kp_scale, self.kd_scale, self.motor_offset
         kp = nom["actuator_gainprm"][:, 0] * kps * ms
         kd = -nom["actuator_biasprm"][:, 2] * kds * ms
-        gain = nom["actuator_gainprm"].repeat(k, 1, 1)
-        bias = nom["actuator_biasprm"].repeat(k, 1, 1)
+        gain = nom["actuator_gainprm"].repeat(n, 1, 1)
+        bias = nom["actuator_biasprm"].repeat(n, 1, 1)
         gain[:, :, 0] = kp
         bias[:, :, 0], bias[:, :, 1], bias[:, :, 2] = kp * off, -kp, -kd
-        s.write_field("actuator_gainprm", ids, gain)
-        s.write_field("actuator_biasprm", ids, bias)
-        s.write_field("actuator_forcerange", ids, nom["actuator_forcerange"] * ms[:, :, None])
-        s.write_field(GRAVITY_FIELD, ids, nom[GRAVITY_FIELD] + self.gravity_delta[ids])
+        s.write_field_masked("actuator_gainprm", m, gain)
+        s.write_field_masked("actuator_biasprm", m, bias)
+        s.write_field_masked("actuator_forcerange", m, nom["actuator_forcerange"] * ms[:, :, None])
+        s.write_field_masked(GRAVITY_FIELD, m, nom[GRAVITY_FIELD] + self.gravity_delta)
 
     def step(self, episode_step):
-        """Pushes and gravity impulses due at this control step (per-env episode step counters)."""
+        """Pushes and gravity impulses due at this control step (per-env episode step counters).
+        Masked like ``sample``: no host sync."""
         if not self.enabled:
             return
-        c = self.cfg
+        c, n = self.cfg, self.n
         push_every = max(1, int(round(c.push_interval_s / self.dt)))
         due = (episode_step > 0) & (episode_step % push_every == 0)
-        if bool(due.any()):
-            ids = due.nonzero(as_tuple=False).flatten()
-            k = len(ids)
-            ang = self._u((0, 2 * math.pi), k)
-            v = self._u((0, c.push_vel_xy), k)
-            axis = torch.nn.functional.normalize(torch.randn(k, 3, generator=self.gen, device=self.dev), dim=-1)
-            w = self._u((0, c.push_ang_vel), k)[:, None] * axis
-            qvel = self.sim.qvel[ids].clone()
-            qvel[:, 0] += v * torch.cos(ang)
-            qvel[:, 1] += v * torch.sin(ang)
-            qvel[:, 3:6] += w
-            self.sim.set_qvel(ids, qvel)
-            self.pushes += k
+        ang = self._u((0, 2 * math.pi), n)
+        v = self._u((0, c.push_vel_xy), n)
+        axis = torch.nn.functional.normalize(torch.randn(n, 3, generator=self.gen, device=self.dev), dim=-1)
+        w = self._u((0, c.push_ang_vel), n)[:, None] * axis
+        kick = torch.cat([(v * torch.cos(ang))[:, None], (v * torch.sin(ang))[:, None],
+                          torch.zeros(n, 1, device=self.dev), w], -1)
+        qvel = self.sim.qvel.clone()
+        qvel[:, 0:6] += kick.to(qvel.dtype)
+        self.sim.set_qvel_masked(due, qvel)
+        self.pushes += due.sum()
         g_every = max(1, int(round(c.gravity_interval_s / self.dt)))
         g_len = max(1, int(round(c.gravity_duration_s / self.dt)))
         phase = episode_step % g_every
         start = (episode_step > 0) & (phase == 0)
         stop = (episode_step > g_len) & (phase == g_len)
-        if bool((start | stop).any()):
-            ids = (start | stop).nonzero(as_tuple=False).flatten()
-            on = start[ids]
-            delta = self._u((-c.gravity_delta, c.gravity_delta), len(ids), 3) * on[:, None]
-            self.gravity_delta[ids] = delta
-            self.sim.write_field(GRAVITY_FIELD, ids, self.nom[GRAVITY_FIELD] + delta)
+        change = start | stop
+        delta = self._u((-c.gravity_delta, c.gravity_delta), n, 3) * start[:, None]
+        self.gravity_delta.copy_(torch.where(change[:, None], delta, self.gravity_delta))
+        self.sim.write_field_masked(GRAVITY_FIELD, change, self.nom[GRAVITY_FIELD] + self.gravity_delta)
 
     def privileged(self):
         """(N, 9 + 4 nu) DR parameters for the critic, roughly unit scale."""

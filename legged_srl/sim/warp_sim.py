@@ -54,6 +54,7 @@ class WarpSim(Sim):
         self.use_graph = self.wp_device.is_cuda if use_graph is None else use_graph
         self._graph = None
         self._fwd_graph = None
+        self.in_capture = False   # set while an outer (torch) CUDA graph captures the env step
 
     # --- state --------------------------------------------------------------------------------
     @property
@@ -89,7 +90,7 @@ class WarpSim(Sim):
     def _replay(self, fn, name):
         """Run fn: captured into a CUDA graph (stored as ``name``) on the first call, replayed after."""
         with wp.ScopedDevice(self.wp_device):
-            if not self.use_graph:
+            if not self.use_graph or self.in_capture:
                 fn()
             elif getattr(self, name) is None:
                 setattr(self, name, self._capture(fn))
@@ -131,13 +132,35 @@ class WarpSim(Sim):
     # --- resets and writes --------------------------------------------------------------------
     def reset(self, env_ids, qpos, qvel):
         idx = as_index(env_ids, self.num_envs, self.device)
-        self._reset_mask.zero_()
-        self._reset_mask[idx] = True
+        mask = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        mask[idx] = True
+        full_q, full_v = self._qpos.clone(), self._qvel.clone()
+        full_q[idx] = qpos.to(full_q.dtype)
+        full_v[idx] = qvel.to(full_v.dtype)
+        self.reset_masked(mask, full_q, full_v)
+
+    def reset_masked(self, mask, qpos, qvel):
+        """Reset the masked worlds to (qpos, qvel) rows without reading the mask on the host. Every
+        world is forwarded; the others keep their sensor values, so they go on as if untouched."""
+        self._reset_mask.copy_(mask)
         with wp.ScopedDevice(self.wp_device):
             mjw.reset_data(self.m, self.d, reset=self._wp_reset_mask)
-        self._qpos[idx] = qpos.to(self._qpos.dtype)
-        self._qvel[idx] = qvel.to(self._qvel.dtype)
+        m = mask[:, None]
+        self._qpos.copy_(torch.where(m, qpos.to(self._qpos.dtype), self._qpos))
+        self._qvel.copy_(torch.where(m, qvel.to(self._qvel.dtype), self._qvel))
+        sens = self._sens.clone()
         self.forward()
+        self._sens.copy_(torch.where(m, self._sens, sens))
+
+    def set_qvel_masked(self, mask, qvel):
+        self._qvel.copy_(torch.where(mask[:, None], qvel.to(self._qvel.dtype), self._qvel))
+
+    def write_field_masked(self, name, mask, values):
+        t = self._field(name)
+        if t.shape[0] != self.num_envs:
+            raise ValueError(f"model field {name} is not allocated per world; add it to batch_fields")
+        values = values.to(t.dtype).reshape(t.shape)
+        t.copy_(torch.where(mask.view((-1,) + (1,) * (t.dim() - 1)), values, t))
 
     def set_qvel(self, env_ids, qvel):
         idx = as_index(env_ids, self.num_envs, self.device)

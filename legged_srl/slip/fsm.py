@@ -151,8 +151,10 @@ class SlipFSM:
             return np.interp(d, self.calib_distance, self.calib_lean)
         import torch
 
-        xs = torch.as_tensor(self.calib_distance, dtype=d.dtype, device=d.device)
-        ys = torch.as_tensor(self.calib_lean, dtype=d.dtype, device=d.device)
+        if getattr(self, "_calib_t", None) is None or self._calib_t[0].device != d.device:
+            self._calib_t = (torch.as_tensor(self.calib_distance, dtype=d.dtype, device=d.device),
+                             torch.as_tensor(self.calib_lean, dtype=d.dtype, device=d.device))
+        xs, ys = self._calib_t
         i = torch.clamp(torch.searchsorted(xs, d.contiguous()), 1, len(xs) - 1)
         x0, x1, y0, y1 = xs[i - 1], xs[i], ys[i - 1], ys[i]
         return y0 + (y1 - y0) * torch.clamp((d - x0) / (x1 - x0).clamp_min(1e-12), 0, 1)

@@ -66,14 +66,13 @@ class CosineOscillator:
     def step(self, dt):
         xp = self.xp
         self.t = self.t + dt
-        wrap = self.t >= self.T
-        if bool(wrap.any()):
-            shift = xp.stack([self.command, 0 * self.command], -1)
-            self.origin = xp.where(wrap[:, None], self.origin + shift, self.origin)
-            self.last_distance = xp.where(wrap, self.command, self.last_distance)
-            self.jumps = self.jumps + (wrap.long() if xp is not np else wrap.astype(np.int64))
-            self.t = xp.where(wrap, self.t - self.T, self.t)
-            self._sample(wrap)
+        wrap = self.t >= self.T   # masked, no host read
+        shift = xp.stack([self.command, 0 * self.command], -1)
+        self.origin = xp.where(wrap[:, None], self.origin + shift, self.origin)
+        self.last_distance = xp.where(wrap, self.command, self.last_distance)
+        self.jumps = self.jumps + (wrap.long() if xp is not np else wrap.astype(np.int64))
+        self.t = xp.where(wrap, self.t - self.T, self.t)
+        self._sample(wrap)
         return self.targets()
 
     def targets(self):

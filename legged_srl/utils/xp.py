@@ -6,6 +6,8 @@ during training and on a robot computer with numpy alone. Only array creation di
 """
 import numpy as np
 
+_CONSTANTS = {}  # small constant tensors by (values, dtype, device): made once, no host->device copy per call
+
 
 def namespace(x):
     """The array module of ``x``: numpy for numpy arrays, torch for tensors."""
@@ -58,7 +60,17 @@ class Arrays:
             return np.asarray(x, dtype=dtype or self.dtype)
         import torch
 
-        return torch.as_tensor(np.asarray(x) if not isinstance(x, torch.Tensor) else x, **self._kw(dtype))
+        if isinstance(x, torch.Tensor):
+            return torch.as_tensor(x, **self._kw(dtype))
+        a = np.asarray(x)
+        if a.size > 64:
+            return torch.as_tensor(a, **self._kw(dtype))
+        # a small constant (model parameters, offsets): cached, so the training step never copies it
+        # from the host again (which would also break CUDA graph capture); treat it as read-only
+        key = (a.tobytes(), a.dtype.str, a.shape, str(dtype or self.dtype), str(self.device))
+        if key not in _CONSTANTS:
+            _CONSTANTS[key] = torch.as_tensor(a, **self._kw(dtype))
+        return _CONSTANTS[key]
 
     def long(self, *shape):
         return self.zeros(*shape, dtype=np.int64 if self.xp is np else self.xp.long)
@@ -68,6 +80,8 @@ class Arrays:
 
     def mask(self, n, env_ids=None):
         """(n,) bool mask: all True for env_ids None, else True at env_ids (indices or a bool mask)."""
+        if str(getattr(env_ids, "dtype", "")) in ("bool", "torch.bool") and tuple(env_ids.shape) == (n,):
+            return env_ids   # already a mask: used as it is (no index conversion, no host sync)
         m = self.bool(n)
         if env_ids is None:
             m[:] = True

@@ -5,8 +5,14 @@ feedback a_fb in [-1, 1] adds ``k_b * a_fb`` (paper §3.4, "Action Space"); the 
 joint ranges, is the set point of the joint PD (MuJoCo position actuators with the model's torque
 limits), stepped ``decimation`` times. Then: terminations, rewards (one ``_reward_<name>`` method
 per term, weights from the config), resets of the finished worlds, observations.
+
+The step runs on the device without reading anything back to the host: resets, domain
+randomization and episode statistics are masked over all worlds. On a GPU with MuJoCo Warp the
+whole step (torch and physics) is therefore captured once into one CUDA graph and replayed
+(``sim.graph_step``); the host only reads the episode statistics once per rollout.
 """
 import math
+import warnings
 
 import numpy as np
 import torch
@@ -63,7 +69,7 @@ class LeggedRobot(VecEnv):
         self.jump = JumpTracker(n, Arrays("torch", dev))
 
         self.n_obs = obs_decl.obs_dim(self.num_actions)
-        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        self._episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
         self.episode_steps = torch.zeros(n, device=dev)   # steps since reset (the runner may randomize episode_length_buf)
         self.reset_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self.time_out_buf = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -71,7 +77,7 @@ class LeggedRobot(VecEnv):
         self.a_ff = self.default_joint_pos.repeat(n, 1)
         self.actions = torch.zeros(n, self.num_actions, device=dev)
         self.targets = self.ff.gen.targets()
-        self.nan_resets = 0
+        self.nan_resets = torch.zeros((), dtype=torch.long, device=dev)   # NaN / unstable worlds reset so far
         self.slip_offset = torch.zeros(n, 2, device=dev)   # robot CoM minus SLIP CoM at reset (x, z)
         self.cycle_yaw = torch.zeros(n, device=dev)        # heading at the start of the current jump cycle
         self._cycle_count = torch.zeros(n, dtype=torch.long, device=dev)
@@ -84,6 +90,15 @@ class LeggedRobot(VecEnv):
             if name not in cfg.rewards.weights:
                 raise ValueError(f"rewards.disabled names {name!r}; reward terms: {sorted(cfg.rewards.weights)}")
         self.episode_sums = {k: torch.zeros(n, device=dev) for k in self._reward_names}
+        self._w = torch.zeros(len(self._reward_names), device=dev)   # the current stage's weights
+        self._late = None
+        self._set_stage()
+        # episode statistics summed on the device over the resets of a rollout, read once per rollout
+        keys = [f"/reward/{k}" for k in self._reward_names] + \
+            ["/jump/per_episode", "/jump/apex", "/jump/flight_time", "/jump/distance", "/episode/fall_rate",
+             "episodes", "jumped"]
+        self._log_acc = {k: torch.zeros((), device=dev) for k in keys}
+        self._state_ids = torch.as_tensor(STATES, device=dev)
         names = list(cfg.asset.joint_names)
         pairs = cfg.rewards.sync_pairs
         self._sync_a = torch.as_tensor([names.index(a) for a, _, _ in pairs], device=dev, dtype=torch.long)
@@ -91,8 +106,12 @@ class LeggedRobot(VecEnv):
         self._sync_s = t([s for _, _, s in pairs])
         self.extras = {"log": {}}
 
+        self._sync_free = self.device.type == "cuda"   # masked resets every step instead of a host check
+        self._graph = None
+        self._graph_failed = False
+        self.use_graph = bool(getattr(cfg.sim, "graph_step", True)) and self.device.type == "cuda" \
+            and hasattr(self.sim, "in_capture")
         self.reset_idx(torch.arange(n, device=dev))
-        self._update_state()
         self.obs = self._compute_observations()
 
     # ------------------------------------------------------------------ helpers
@@ -110,15 +129,51 @@ class LeggedRobot(VecEnv):
         return torch.where(x >= c.box_front_x, torch.full_like(x, float(c.box_height)), torch.zeros_like(x))
 
     @property
-    def reward_weights(self):
+    def episode_length_buf(self):
+        return self._episode_length_buf
+
+    @episode_length_buf.setter
+    def episode_length_buf(self, value):
+        # written in place (the runner randomizes it at the start): the captured step keeps its buffer
+        if value is not self._episode_length_buf:
+            self._episode_length_buf.copy_(value)
+
+    def _set_stage(self):
+        """The early / late reward weights (paper Table key_parameters), switched at
+        ``rewards.late_stage_iteration`` PPO iterations; written into a device tensor the step reads."""
         late = self.common_step_counter // max(1, self.num_steps_per_env) >= self.cfg.rewards.late_stage_iteration
-        return {k: float(self.cfg.rewards.weights[k][1 if late else 0]) for k in self._reward_names}
+        if late != self._late:
+            self._late = late
+            self._w.copy_(torch.tensor([float(self.cfg.rewards.weights[k][1 if late else 0])
+                                        for k in self._reward_names]))
+
+    @property
+    def reward_weights(self):
+        return dict(zip(self._reward_names, self._w.tolist()))
 
     # ------------------------------------------------------------------ VecEnv
     def get_observations(self):
         return self.obs
 
     def step(self, actions):
+        self._set_stage()
+        if self._graph is not None:
+            self._actions_in.copy_(actions)
+            self._graph.replay()
+        elif self.use_graph and not self._graph_failed and self.common_step_counter >= 2:
+            self._capture_step(actions)
+        else:
+            self._step_device(actions)
+        self.common_step_counter += 1
+        self.extras = {"time_outs": self.time_out_buf}
+        if self.common_step_counter % self.num_steps_per_env == 0:   # once per rollout: the host reads
+            self.extras["log"] = self._flush_log()
+            if self.sim.check_overflow():
+                self.extras["log"]["/sim/overflow"] = 1.0
+        return self.obs, self.rew_buf, self.reset_buf, self.extras
+
+    def _step_device(self, actions):
+        """One control step, all on the device (no host reads): capturable into a CUDA graph."""
         a_fb = torch.clamp(actions, -1.0, 1.0)
         self.actions = a_fb
         if self.cfg.control.resync_touchdown and hasattr(self.ff.gen, "touchdown"):
@@ -134,22 +189,57 @@ class LeggedRobot(VecEnv):
         self.sim.step()
         self.episode_length_buf += 1
         self.episode_steps += 1
-        self.common_step_counter += 1
         self.dr.step(self.episode_length_buf)
         self._update_state()
         self._check_termination()
         self._compute_reward()
-        self.extras = {"log": {}, "time_outs": self.time_out_buf.clone()}
-        ids = self.reset_buf.nonzero(as_tuple=False).flatten()
-        if len(ids):
-            self.reset_idx(ids)
-            self._update_state(track=False)  # the reset worlds' new state; trackers already advanced
-        if self.common_step_counter % self.num_steps_per_env == 0:
-            msg = self.sim.check_overflow()
-            if msg:
-                self.extras["log"]["/sim/overflow"] = 1.0
+        self._reset(self.reset_buf)
         self.obs = self._compute_observations()
-        return self.obs, self.rew_buf, self.reset_buf, self.extras
+
+    def _capture_step(self, actions):
+        """Capture ``_step_device`` (torch ops and the MuJoCo Warp launches, on one stream) into a
+        CUDA graph and run it; later steps replay it. State the step replaces (``x = f(x)``) is
+        copied back into the tensors it read, so every replay reads and writes the same memory.
+        Random numbers come from torch's default CUDA generator (seeded by the run's seed), which
+        graphs advance on each replay. If capture fails the step stays eager, with a warning."""
+        import warp as wp
+
+        sim = self.sim
+        self.gen = self.dr.gen = None
+        if hasattr(self.ff.gen, "_rng"):
+            self.ff.gen._rng = None
+        owners = [self, self.ff, self.ff.gen, self.dr, self.jump]
+        slots = [(o, k, v) for o in owners for k, v in vars(o).items() if isinstance(v, torch.Tensor)]
+        kept = {k: getattr(self, k) for k in ("obs", "targets")}
+        self._actions_in = actions.clone()
+        graph = torch.cuda.CUDAGraph()
+        sim.in_capture = True
+        try:
+            with torch.cuda.graph(graph, stream=torch.cuda.current_stream(self.device)):
+                wp.capture_begin(device=sim.wp_device, stream=sim.stream, force_module_load=False, external=True)
+                try:
+                    self._step_device(self._actions_in)
+                    for o, k, t in slots:
+                        new = getattr(o, k)
+                        if new is not t:
+                            t.copy_(new)
+                            setattr(o, k, t)
+                finally:
+                    wp.capture_end(device=sim.wp_device, stream=sim.stream)
+        except Exception as e:  # noqa: BLE001 (any capture failure: keep training, eagerly)
+            for o, k, t in slots:
+                setattr(o, k, t)
+            for k, v in kept.items():
+                setattr(self, k, v)
+            self._graph_failed = True
+            warnings.warn(f"CUDA graph capture of the env step failed ({type(e).__name__}: "
+                          f"{str(e).splitlines()[0][:160]}); stepping eagerly (slower)", RuntimeWarning)
+            self._step_device(actions)
+            return
+        finally:
+            sim.in_capture = False
+        self._graph = graph
+        graph.replay()   # capturing recorded the step without running it
 
     # ------------------------------------------------------------------ state
     def _update_state(self, track=True):
@@ -185,29 +275,39 @@ class LeggedRobot(VecEnv):
 
     # ------------------------------------------------------------------ reset
     def reset_idx(self, env_ids):
-        k = len(env_ids)
-        if k == 0:
+        """Reset the worlds env_ids (indices or an (N,) bool mask)."""
+        mask = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        mask[env_ids] = True
+        self._reset(mask)
+
+    def _reset(self, mask):
+        """Reset the masked worlds: new DR parameters, the default pose with joint noise, the SLIP
+        reference at rest under the new CoM, zeroed trackers. Masked over all worlds (no host read
+        on the GPU); on the CPU a step without resets returns at once."""
+        if not self._sync_free and not bool(mask.any()):
             return
+        n = self.num_envs
         if hasattr(self, "nan_buf"):
-            self.nan_resets += int(self.nan_buf[env_ids].sum())
-        self._log_episode(env_ids)
-        self.dr.sample(env_ids)
-        qpos = self.default_qpos.repeat(k, 1)
-        noise = (torch.rand(k, self.num_actions, generator=self.gen, device=self.device) * 2 - 1)
+            self.nan_resets += (self.nan_buf & mask).sum()
+        self._log_episode(mask)
+        self.dr.sample(mask)
+        qpos = self.default_qpos.repeat(n, 1)
+        noise = (torch.rand(n, self.num_actions, generator=self.gen, device=self.device) * 2 - 1)
         qpos[:, self.qadr] += noise * float(self.cfg.init_state.joint_noise)
-        self.sim.reset(env_ids, qpos, torch.zeros(k, self.model.nv, device=self.device))
-        com = self.sim.sensor("com_pos")[env_ids]
-        self.ff.gen.reset(env_ids, foot_x=self._scatter(env_ids, com[:, 0]), ground_height=0.0)
+        self.sim.reset_masked(mask, qpos, torch.zeros(n, self.model.nv, device=self.device))
+        com = self.sim.sensor("com_pos")
+        self.ff.gen.reset(mask, foot_x=com[:, 0], ground_height=0.0)
         self.targets = self.ff.gen.targets()
-        self.slip_offset[env_ids, 0] = com[:, 0] - self.targets.com_pos[env_ids, 0]
-        self.slip_offset[env_ids, 1] = com[:, 2] - self.targets.com_pos[env_ids, 1]
-        self.jump.reset(env_ids, self._scatter(env_ids, com[:, 0]))
-        self.episode_length_buf[env_ids] = 0
-        self.episode_steps[env_ids] = 0
-        self.cycle_yaw[env_ids] = 0.0
-        self._cycle_count[env_ids] = 0
+        offset = torch.stack([com[:, 0] - self.targets.com_pos[:, 0], com[:, 2] - self.targets.com_pos[:, 1]], -1)
+        self.slip_offset = torch.where(mask[:, None], offset, self.slip_offset)
+        self.jump.reset(mask, com[:, 0])
+        self.episode_length_buf.masked_fill_(mask, 0)
+        self.episode_steps.masked_fill_(mask, 0)
+        self.cycle_yaw.masked_fill_(mask, 0.0)
+        self._cycle_count.masked_fill_(mask, 0)
         for v in self.episode_sums.values():
-            v[env_ids] = 0.0
+            v.masked_fill_(mask, 0.0)
+        self._update_state(track=False)  # the reset worlds' new state; trackers already advanced
 
     def use_pd_gains(self, facts):
         """Run with other PD gains (a bundle's or a run's): the model, the randomizer's nominal
@@ -216,39 +316,45 @@ class LeggedRobot(VecEnv):
         for name in ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange"):
             self.dr.nom[name] = self.sim.nominal(name)
         self.reset_idx(torch.arange(self.num_envs, device=self.device))
-        self._update_state(track=False)
 
-    def _scatter(self, env_ids, values):
-        full = torch.zeros(self.num_envs, device=self.device)
-        full[env_ids] = values
-        return full
-
-    def _log_episode(self, env_ids):
+    def _log_episode(self, mask):
+        """Add the finishing episodes (mask) to the rollout's statistics, on the device."""
         if not hasattr(self, "base_pos"):
             return
-        log = self.extras.setdefault("log", {})
-        length = self.episode_steps[env_ids].clamp_min(1)
+        acc, m = self._log_acc, mask.float()
+        length = self.episode_steps.clamp_min(1)
         for name, v in self.episode_sums.items():
-            log[f"/reward/{name}"] = (v[env_ids] / length).mean()
-        summary = self.jump.summary(env_ids)
-        log["/jump/per_episode"] = summary["jumps"].mean()
-        has = summary["jumps"] > 0
-        if bool(has.any()):
-            for key in ("apex", "flight_time", "distance"):
-                log[f"/jump/{key}"] = summary[key][has].mean()
-        log["/episode/fall_rate"] = (~self.time_out_buf[env_ids]).float().mean()
-        log["/episode/nan_resets_total"] = float(self.nan_resets)
-        log["/reward/late_stage"] = float(self.common_step_counter // max(1, self.num_steps_per_env)
-                                          >= self.cfg.rewards.late_stage_iteration)
+            acc[f"/reward/{name}"] += (v / length * m).sum()
+        summary = self.jump.summary(slice(None))
+        jumped = m * (summary["jumps"] > 0)
+        acc["/jump/per_episode"] += (summary["jumps"] * m).sum()
+        for key in ("apex", "flight_time", "distance"):
+            acc[f"/jump/{key}"] += (summary[key] * jumped).sum()
+        acc["/episode/fall_rate"] += ((~self.time_out_buf).float() * m).sum()
+        acc["episodes"] += m.sum()
+        acc["jumped"] += jumped.sum()
+
+    def _flush_log(self):
+        """The rollout's episode statistics as means (one host read), for rsl_rl's logger."""
+        keys = list(self._log_acc)
+        values = dict(zip(keys, torch.stack([self._log_acc[k] for k in keys]).tolist()))
+        for v in self._log_acc.values():
+            v.zero_()
+        episodes, jumped = values.pop("episodes"), values.pop("jumped")
+        log = {"/episode/nan_resets_total": float(self.nan_resets), "/reward/late_stage": float(self._late)}
+        for key, v in values.items():
+            per_jump = key.startswith("/jump/") and key != "/jump/per_episode"
+            if (jumped if per_jump else episodes) > 0:
+                log[key] = v / (jumped if per_jump else episodes)
+        return log
 
     # ------------------------------------------------------------------ reward terms (paper §3.4)
     def _compute_reward(self):
-        w = self.reward_weights
         total = torch.zeros(self.num_envs, device=self.device)
-        for name in self._reward_names:
-            r = torch.nan_to_num(getattr(self, f"_reward_{name}")(), nan=0.0, posinf=0.0, neginf=0.0)
-            self.episode_sums[name] += r * w[name]
-            total += r * w[name]
+        for i, name in enumerate(self._reward_names):
+            r = torch.nan_to_num(getattr(self, f"_reward_{name}")(), nan=0.0, posinf=0.0, neginf=0.0) * self._w[i]
+            self.episode_sums[name] += r
+            total += r
         self.rew_buf = total.clamp_min(0.0) if self.cfg.rewards.only_positive_rewards else total
 
     def _reward_termination(self):
@@ -299,7 +405,7 @@ class LeggedRobot(VecEnv):
         noise = torch.rand(self.num_envs, self.n_obs, generator=self.gen, device=self.device) * 2 - 1
         policy = clean + noise * obs_decl.noise_vector(self.num_actions, like=clean)
         slip_err = torch.stack([self.com_pos[:, 0], self.com_pos[:, 2]], -1) - self.targets.com_pos - self.slip_offset
-        state = torch.nn.functional.one_hot(self.targets.state.long().clamp(-1, 4) + 1, len(STATES)).float()
+        state = (self.targets.state.long()[:, None] == self._state_ids).float()   # one-hot FSM state
         privileged = torch.cat([clean, self.base_pos[:, 2:3], slip_err, self.targets.com_vel, state,
                                 self.contact.float(), self.dr.privileged()], -1)
         return TensorDict({"policy": policy, "privileged": privileged}, batch_size=[self.num_envs], device=self.device)

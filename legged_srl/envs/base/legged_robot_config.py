@@ -113,6 +113,7 @@ class LeggedRobotCfg(BaseConfig):
     class sim:
         dt = 0.005                      # physics step (s); decimation = control_dt / dt
         backend = "auto"                # auto | warp | mujoco
+        graph_step = True               # GPU (MuJoCo Warp): capture the whole env step in one CUDA graph
 
 
 class LeggedRobotCfgPPO(BaseConfig):
