@@ -69,3 +69,8 @@ class X02JumpRandomCfg(X02JumpCfg):
 class X02JumpCfgPPO(LeggedRobotCfgPPO):
     class runner(LeggedRobotCfgPPO.runner):
         experiment_name = "x02_jump"
+
+
+class X02JumpRandomCfgPPO(X02JumpCfgPPO):
+    class runner(X02JumpCfgPPO.runner):
+        experiment_name = "x02_jump_random"
