@@ -116,11 +116,12 @@ class SrlRuntime:
             speed_ok = (np.abs(dq) < 100.0).all(-1) & (np.abs(gyro) < 50.0).all(-1)
         return finite & norm_ok & in_range & upright & speed_ok
 
-    def step(self, imu_quat, gyro, lin_vel_base, q, dq, touchdown=None):
+    def step(self, imu_quat, gyro, lin_vel_base, q, dq, touchdown=None, landing_height=None):
         """One control step. Inputs (num_robots, ...) or single-robot vectors, joints in the robot's order;
         touchdown: (num_robots,) the robot's feet are down (contact sensors or an estimate), which
-        re-synchronizes the SLIP's landing when the bundle was trained so. Returns joint position
-        targets in the robot's order."""
+        re-synchronizes the SLIP's landing when the bundle was trained so; landing_height:
+        (num_robots,) ground height where the current jump lands, in m (terrain perception; the box
+        jump), None: flat ground. Returns joint position targets in the robot's order."""
         one = np.ndim(q) == 1
         quat, gyro, lin_vel, q, dq = (np.atleast_2d(np.asarray(x, dtype=np.float64)) for x in
                                       (imu_quat, gyro, lin_vel_base, q, dq))
@@ -128,6 +129,8 @@ class SrlRuntime:
         self.damping |= ~self._valid(quat, gyro, lin_vel, q, dq)
         if touchdown is not None and self.meta.get("resync_touchdown") and hasattr(self.ff.gen, "touchdown"):
             self.ff.gen.touchdown = np.atleast_1d(np.asarray(touchdown, dtype=bool))
+        if landing_height is not None and hasattr(self.ff.gen, "landing_height"):
+            self.ff.gen.landing_height = np.broadcast_to(np.asarray(landing_height, dtype=np.float64), (self.num,)).copy()
         _, a_ff = self.ff.step(self.dt)
         if not self.use_ff:
             a_ff = np.tile(self.default, (self.num, 1))

@@ -54,8 +54,10 @@ def train_backend_trials(task, bundle, meta, trials, domain_rand, sim, device, s
         act = sess.run(None, {"obs": c(obs["policy"]).astype(np.float32)})[0]
         obs, _, _, _ = env.step(torch.as_tensor(act, device=env.device))
         t = env.targets
+        box = cfg.terrain.box_front_x
+        on_box = None if box is None else c((env.contact & (env.feet_world[..., 0] >= box)).all(-1))
         rec.update(c(env.base_quat), c(env.com_pos), c(env.com_vel), c(t.com_pos), c(t.com_vel), c(env.feet_base),
-                   c(env.ff.foot_targets(t)), c(env.contact), c(gen.command))
+                   c(env.ff.foot_targets(t)), c(env.contact), c(gen.command), on_box=on_box)
     return rec.results(), rec, type(env.sim).__name__
 
 
@@ -146,6 +148,8 @@ def main(argv=None):
     from legged_srl.utils.sim2sim import METRIC_ROWS
 
     for label, key, fmt in METRIC_ROWS:
+        if key not in s_train:
+            continue
         f = lambda v: fmt.format(v) if v == v else "n/a"  # noqa: E731
         ref = paper.get(key)
         lines.append(f"| {label} | {f(s_train[key])} | {f(s_s2s[key])} | {'' if ref is None else ref} |")

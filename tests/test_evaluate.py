@@ -53,3 +53,23 @@ def test_performance_table_trains_what_is_missing_then_reuses(tmp_path):
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
     assert r.returncode == 0 and "training go2_jump" not in r.stdout and r.stdout.count("using ") == 4
     assert sorted(os.listdir(logs / "go2_jump")) == runs
+
+
+def test_box_landing_counts_only_robots_that_reach_the_top_and_stay_up():
+    import math
+
+    import numpy as np
+
+    from legged_srl.utils.metrics import EpisodeRecorder
+
+    n = 3
+    rec = EpisodeRecorder(n, 0.01, np.zeros((n, 2)), 30.0, 30.0)
+    level = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    tilted = level.copy()
+    tilted[1] = [math.cos(0.4), math.sin(0.4), 0.0, 0.0]   # robot 1 rolls 46 deg: a fall
+    z2, z3 = np.zeros((n, 2)), np.zeros((n, 3))
+    feet = np.zeros((n, 4, 3))
+    for quat, on_box in ((level, [True, True, False]), (tilted, [True, False, False])):
+        rec.update(quat, z3, z3, z2, z2, feet, feet, np.ones((n, 4), dtype=bool), np.zeros(n),
+                   on_box=np.array(on_box))
+    assert rec.results()["box_landed"].tolist() == [1.0, 0.0, 0.0]

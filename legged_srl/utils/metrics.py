@@ -20,6 +20,17 @@ def feet_down(feet_z, rest_height, ground=0.0):
     return feet_z - rest_height - ground < CONTACT_HEIGHT_M
 
 
+def ground_height(x, terrain):
+    """Ground height (m) under world x for a task's ``terrain`` config: flat 0, or the box's height
+    from its front face on (the box-jump scene)."""
+    from .xp import namespace
+
+    xp = namespace(x)
+    if terrain.box_front_x is None:
+        return 0 * x
+    return xp.where(x >= float(terrain.box_front_x), 0 * x + float(terrain.box_height), 0 * x)
+
+
 def touched_down(down):
     """(...,) the robot has landed: both feet of a biped, or at least a pair of a quadruped's."""
     return down.all(-1) if down.shape[-1] == 2 else down.sum(-1) >= 2
@@ -100,7 +111,10 @@ class EpisodeRecorder:
         self.trace = {k: [] for k in ("t", "vx", "vx_target", "vz", "vz_target", "pos_err", "foot_err", "com_z",
                                       "com_z_target")}
 
-    def update(self, base_quat, com, com_vel, slip_com, slip_vel, feet_base, foot_targets, feet_down, command):
+    def update(self, base_quat, com, com_vel, slip_com, slip_vel, feet_base, foot_targets, feet_down, command,
+               on_box=None):
+        """on_box: (N,) every foot down on the box top (box jump); an episode that gets there and
+        does not fall counts as a box landing."""
         from ..obs import quat_to_rpy
 
         a = lambda x: np.asarray(x, dtype=np.float64)  # noqa: E731
@@ -123,6 +137,8 @@ class EpisodeRecorder:
         c["vx"].append(np.where(al, com_vel[:, 0], np.nan))
         c["vx_target"].append(np.where(al, slip_vel[:, 0], np.nan))
         c["speed"].append(np.where(al, np.linalg.norm(com_vel, axis=-1), np.nan))
+        if on_box is not None:
+            self.on_box = getattr(self, "on_box", np.zeros(self.n, dtype=bool)) | (np.asarray(on_box, dtype=bool) & al)
         air = ~np.asarray(feet_down, dtype=bool).any(-1) & al
         took = air & ~self.air_prev
         self.take_z = np.where(took, com[:, 2], self.take_z)
@@ -163,6 +179,8 @@ class EpisodeRecorder:
                 "foot_err_mean": np.nanmean(c["foot_err"], 0), "foot_err_max": np.nanmax(c["foot_err"], 0),
                 "vel_track_err_pct": vel_err,
             }
+        if hasattr(self, "on_box"):
+            out["box_landed"] = (self.on_box & (self.fell_at < 0)).astype(float)
         out["jump_distance_commanded"] = np.array(self.dist_cmd)
         out["jump_distance_achieved"] = np.array(self.dist_got)
         return out

@@ -17,7 +17,7 @@ from ..sim import default_qpos, load_model
 from ..sim.domain_rand import DomainRandomizer
 from ..sim.model import foot_contact_heights, joint_qpos_adr, set_pd_gains
 from ..sim.mujoco_sim import MujocoSim
-from .metrics import EpisodeRecorder, feet_down, touched_down
+from .metrics import EpisodeRecorder, feet_down, ground_height, touched_down
 
 PHYSICS_DT = 0.001
 
@@ -59,22 +59,28 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
                           cfg.termination.max_roll_deg)
     step = torch.zeros(n, dtype=torch.long)
     touchdown = np.zeros(n, dtype=bool)
+    terrain = cfg.terrain
+    box = terrain.box_front_x is not None
+    slip_offset_x = com0[:, 0] - gen.p_m[:, 0]
     for _ in range(int(round(seconds / runtime.dt))):
         qpos, qvel = sim.qpos.numpy().astype(np.float64), sim.qvel.numpy().astype(np.float64)
+        # box jump: the height where this jump lands, from the known scene (on a robot: perception)
+        land = ground_height(gen.p_f[:, 0] + slip_offset_x + gen.command, terrain) if box else None
         target = runtime.step(sens("imu_quat"), sens("imu_gyro"), sens("imu_linvel"), qpos[:, qadr], qvel[:, dadr],
-                              touchdown=touchdown)
+                              touchdown=touchdown, landing_height=land)
         sim.set_ctrl(torch.as_tensor(target))
         sim.step()
         step += 1
         dr.step(step)
         qpos = sim.qpos.numpy().astype(np.float64)
         fw = np.stack([sens(f) for f in feet], 1)
-        down = feet_down(fw[..., 2], foot_h)
+        down = feet_down(fw[..., 2], foot_h, ground_height(fw[..., 0], terrain))
         touchdown = touched_down(down)
         fb = obs_decl.quat_rotate_inverse(np.repeat(qpos[:, None, 3:7], len(feet), 1), fw - qpos[:, None, 0:3])
         t = gen.targets()
         rec.update(qpos[:, 3:7], sens("com_pos"), sens("com_vel"), t.com_pos, t.com_vel, fb,
-                   runtime.ff.foot_targets(t), down, gen.command)
+                   runtime.ff.foot_targets(t), down, gen.command,
+                   on_box=(down & (fw[..., 0] >= terrain.box_front_x)).all(-1) if box else None)
     out = rec.results()
     out["runtime_damping"] = runtime.damping.astype(float)
     return out, rec
@@ -88,12 +94,15 @@ METRIC_ROWS = [("success rate", "success", "{:.3f}"), ("jumps / episode", "jumps
                ("foot error mean (m)", "foot_err_mean", "{:.3f}"), ("foot error max (m)", "foot_err_max", "{:.3f}"),
                ("velocity tracking error (%)", "vel_track_err_pct", "{:+.1f}"),
                ("jump distance commanded (m)", "jump_distance_commanded", "{:.3f}"),
-               ("jump distance achieved (m)", "jump_distance_achieved", "{:.3f}")]
+               ("jump distance achieved (m)", "jump_distance_achieved", "{:.3f}"),
+               ("box landing rate (box jump)", "box_landed", "{:.3f}")]
 
 
 def summarize(metrics):
     out = {}
     for _, key, _ in METRIC_ROWS:
+        if key not in metrics:
+            continue
         v = np.asarray(metrics[key], dtype=np.float64)
         out[key] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
     got, cmd = np.asarray(metrics["jump_distance_achieved"]), np.asarray(metrics["jump_distance_commanded"])
@@ -106,6 +115,8 @@ def summarize(metrics):
 def table(summary, title):
     lines = [f"| {title} | value |", "|---|---|"]
     for label, key, fmt in METRIC_ROWS:
+        if key not in summary:
+            continue
         v = summary[key]
         lines.append(f"| {label} | {fmt.format(v) if math.isfinite(v) else 'n/a'} |")
     return "\n".join(lines)

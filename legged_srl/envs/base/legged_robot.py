@@ -26,7 +26,7 @@ from ...sim.factory import make_sim
 from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
 from ...slip.feedforward import make_feedforward
 from ...slip.fsm import STATES
-from ...utils.metrics import JumpTracker, feet_down, touched_down
+from ...utils.metrics import JumpTracker, feet_down, ground_height, touched_down
 from ...utils.xp import Arrays
 
 
@@ -123,10 +123,7 @@ class LeggedRobot(VecEnv):
         return float(self.cfg.control.k_b_deg[keys[0]])
 
     def ground_height(self, x):
-        c = self.cfg.terrain
-        if c.box_front_x is None:
-            return torch.zeros_like(x)
-        return torch.where(x >= c.box_front_x, torch.full_like(x, float(c.box_height)), torch.zeros_like(x))
+        return ground_height(x, self.cfg.terrain)
 
     @property
     def episode_length_buf(self):
@@ -181,7 +178,7 @@ class LeggedRobot(VecEnv):
         if self.cfg.terrain.box_front_x is not None and hasattr(self.ff.gen, "landing_height"):
             # the reference lands where the terrain is, one commanded distance ahead of its foot
             gen = self.ff.gen
-            gen.landing_height = self.ground_height(gen.p_f[:, 0] - self.slip_offset[:, 0] + gen.command)
+            gen.landing_height = self.ground_height(gen.p_f[:, 0] + self.slip_offset[:, 0] + gen.command)
         self.targets, a_ff = self.ff.step(self.dt)
         self.a_ff = a_ff if self.use_feedforward else self.default_joint_pos.expand_as(a_ff)
         target = torch.clamp(self.a_ff + self.k_b * a_fb, self.joint_lower, self.joint_upper)
