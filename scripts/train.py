@@ -3,7 +3,7 @@
     python scripts/train.py --task x02_jump                      # GPU (MuJoCo Warp) if present, else CPU
     python scripts/train.py --task go2_jump --num_envs 8 --max_iterations 2 --device cpu
     python scripts/train.py --task go2_jump --resume             # continue the latest run
-    torchrun --nproc_per_node=2 scripts/train.py --task go2_jump # several GPUs
+    torchrun --nproc_per_node=2 scripts/train.py --task go2_jump # several GPUs (or ranks on the CPU: --device cpu)
 
 Logs: logs/<experiment>/<date_time>_<run_name>/ with tensorboard events, model_<it>.pt
 checkpoints and the resolved config (config.yaml). Ctrl-C (or SIGTERM) writes a checkpoint first.
@@ -57,7 +57,9 @@ def main(argv=None):
     world = int(os.getenv("WORLD_SIZE", "1"))
     rank = int(os.getenv("LOCAL_RANK", "0"))
     try:
-        device = f"cuda:{rank}" if world > 1 else device_of(args.device)
+        device = device_of(args.device)
+        if world > 1 and device != "cpu":
+            device = f"cuda:{rank}"   # torchrun: one GPU per rank (on the CPU: ranks over gloo)
         if device.startswith("cuda") and not torch.cuda.is_available():
             raise ValueError(f"--device {device}: no CUDA GPU here; use --device cpu")
         apply_preset(env_cfg, train_cfg, args.preset)

@@ -94,3 +94,16 @@ def test_paper_preset_uses_the_papers_tables():
     a = t["algorithm"]
     assert (a["gamma"], a["lam"], a["num_learning_epochs"], a["entropy_coef"], a["value_loss_coef"], a["clip_param"],
             a["learning_rate"]) == (0.995, 0.95, 3, 0.005, 1.0, 0.2, 3e-4)
+
+
+def test_torchrun_two_ranks_on_the_cpu():
+    """The multi-GPU path (rsl_rl's torchrun support) with two ranks over gloo: both ranks train,
+    gradients are averaged, rank 0 alone logs and saves, and the step count covers both ranks."""
+    exp = "test_torchrun"
+    r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2", TRAIN,
+                        "--task", "go2_jump", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu",
+                        "--experiment_name", exp], capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-2000:]
+    new = [d for d in runs(exp) if os.path.isfile(os.path.join(d, "model_1.pt"))]
+    assert new, r.stdout[-2000:]
+    assert "Total steps: 768" in r.stdout   # 2 iterations x 24 steps x 8 envs x 2 ranks

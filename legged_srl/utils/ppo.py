@@ -57,7 +57,21 @@ def rsl_rl_cfg(train_cfg):
 
 
 class SrlRunner(OnPolicyRunner):
-    """OnPolicyRunner whose checkpoints also carry the env's step counter (the reward stage)."""
+    """OnPolicyRunner whose checkpoints also carry the env's step counter (the reward stage), and
+    whose torchrun path also runs on the CPU."""
+
+    def _configure_multi_gpu(self):
+        """rsl_rl's set-up (NCCL, one GPU per rank) on GPUs; with --device cpu the same ranks over
+        gloo, so ``torchrun --nproc_per_node=N scripts/train.py ... --device cpu`` works (and is tested)."""
+        world = int(os.getenv("WORLD_SIZE", "1"))
+        if world == 1 or str(self.device) != "cpu":
+            return super()._configure_multi_gpu()
+        self.gpu_world_size, self.is_distributed = world, True
+        self.gpu_local_rank = int(os.getenv("LOCAL_RANK", "0"))
+        self.gpu_global_rank = int(os.getenv("RANK", "0"))
+        self.cfg["multi_gpu"] = {"global_rank": self.gpu_global_rank, "local_rank": self.gpu_local_rank,
+                                 "world_size": world}
+        torch.distributed.init_process_group(backend="gloo", rank=self.gpu_global_rank, world_size=world)
 
     def save(self, path, infos=None):
         infos = dict(infos or {})

@@ -73,6 +73,7 @@ class LeggedRobot(VecEnv):
         self.episode_steps = torch.zeros(n, device=dev)   # steps since reset (the runner may randomize episode_length_buf)
         self.reset_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self.time_out_buf = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.nan_buf = torch.zeros(n, dtype=torch.bool, device=dev)
         self.rew_buf = torch.zeros(n, device=dev)
         self.a_ff = self.default_joint_pos.repeat(n, 1)
         self.actions = torch.zeros(n, self.num_actions, device=dev)
@@ -109,6 +110,7 @@ class LeggedRobot(VecEnv):
         self._sync_free = self.device.type == "cuda"   # masked resets every step instead of a host check
         self._graph = None
         self._graph_failed = False
+        self._eager_steps = 0   # the step is captured after two eager ones (every buffer exists then)
         self.use_graph = bool(getattr(cfg.sim, "graph_step", True)) and self.device.type == "cuda" \
             and hasattr(self.sim, "in_capture")
         self.reset_idx(torch.arange(n, device=dev))
@@ -157,10 +159,11 @@ class LeggedRobot(VecEnv):
         if self._graph is not None:
             self._actions_in.copy_(actions)
             self._graph.replay()
-        elif self.use_graph and not self._graph_failed and self.common_step_counter >= 2:
+        elif self.use_graph and not self._graph_failed and self._eager_steps >= 2:
             self._capture_step(actions)
         else:
             self._step_device(actions)
+            self._eager_steps += 1
         self.common_step_counter += 1
         self.extras = {"time_outs": self.time_out_buf}
         if self.common_step_counter % self.num_steps_per_env == 0:   # once per rollout: the host reads
@@ -284,8 +287,7 @@ class LeggedRobot(VecEnv):
         if not self._sync_free and not bool(mask.any()):
             return
         n = self.num_envs
-        if hasattr(self, "nan_buf"):
-            self.nan_resets += (self.nan_buf & mask).sum()
+        self.nan_resets += (self.nan_buf & mask).sum()
         self._log_episode(mask)
         self.dr.sample(mask)
         qpos = self.default_qpos.repeat(n, 1)
