@@ -195,3 +195,34 @@ def test_masked_step_matches_indexed_step(task):
         resets += int(d0.sum())
     assert resets >= 2
     torch.testing.assert_close(envs[1].sim.qpos, envs[0].sim.qpos, atol=1e-4, rtol=1e-4)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="CUDA graph capture needs a GPU (run on the GPU machine)")
+@pytest.mark.parametrize("task", TASKS)
+def test_captured_step_matches_eager_step_on_the_gpu(task):
+    """The env step replayed as one CUDA graph (torch + MuJoCo Warp) computes what the eager step
+    does, resets included; and its random numbers (observation noise) change from step to step."""
+    envs = []
+    for graph in (False, True):
+        cfg, _ = task_registry.get_cfgs(task)
+        cfg.env.num_envs = 64
+        cfg.domain_rand.enabled = False
+        cfg.init_state.joint_noise = 0.0
+        cfg.sim.graph_step = graph
+        env = task_registry.get_env_class(task)(cfg, sim_backend="warp", sim_device="cuda:0")
+        env.episode_length_buf = torch.arange(64, device="cuda:0") * 15   # time-outs all along the run
+        envs.append(env)
+    gen = torch.Generator(device="cuda:0").manual_seed(0)
+    resets, noise = 0, []
+    for _ in range(120):
+        a = torch.rand(64, envs[0].num_actions, device="cuda:0", generator=gen) * 2 - 1
+        (o0, r0, d0, _), (o1, r1, d1, _) = [env.step(a) for env in envs]
+        torch.testing.assert_close(o1["privileged"], o0["privileged"], atol=1e-3, rtol=1e-3)
+        torch.testing.assert_close(r1, r0, atol=1e-3, rtol=1e-3)
+        assert torch.equal(d0, d1)
+        resets += int(d0.sum())
+        clean = obs_decl.build(envs[1]._obs_values(), envs[1].num_actions)
+        noise.append(o1["policy"] - clean)
+    assert envs[1]._graph is not None and not envs[1]._graph_failed
+    assert resets >= 5
+    assert not torch.allclose(noise[-1], noise[-2])

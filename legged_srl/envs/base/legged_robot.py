@@ -222,7 +222,8 @@ class LeggedRobot(VecEnv):
                     for o, k, t in slots:
                         new = getattr(o, k)
                         if new is not t:
-                            t.copy_(new)
+                            if new.data_ptr() != t.data_ptr():   # not a view of the same memory
+                                t.copy_(new)
                             setattr(o, k, t)
                 finally:
                     wp.capture_end(device=sim.wp_device, stream=sim.stream)
