@@ -213,7 +213,7 @@ def test_captured_step_matches_eager_step_on_the_gpu(task):
         env.episode_length_buf = torch.arange(64, device="cuda:0") * 15   # time-outs all along the run
         envs.append(env)
     gen = torch.Generator(device="cuda:0").manual_seed(0)
-    resets, noise = 0, []
+    resets, noise, kept = 0, [], None
     for _ in range(120):
         a = torch.rand(64, envs[0].num_actions, device="cuda:0", generator=gen) * 2 - 1
         (o0, r0, d0, _), (o1, r1, d1, _) = [env.step(a) for env in envs]
@@ -223,6 +223,9 @@ def test_captured_step_matches_eager_step_on_the_gpu(task):
         resets += int(d0.sum())
         clean = obs_decl.build(envs[1]._obs_values(), envs[1].num_actions)
         noise.append(o1["policy"] - clean)
+        if kept:   # rsl_rl keeps the observation it acted on across the next step: not overwritten
+            assert torch.equal(kept[0], kept[1])
+        kept = (o1["policy"], o1["policy"].clone())
     assert envs[1]._graph is not None and not envs[1]._graph_failed
     assert resets >= 5
     assert not torch.allclose(noise[-1], noise[-2])

@@ -159,17 +159,23 @@ class LeggedRobot(VecEnv):
         if self._graph is not None:
             self._actions_in.copy_(actions)
             self._graph.replay()
+            # the replay writes the same output buffers every step; rsl_rl keeps the observation it
+            # acted on (by reference) until after the step, so each step hands out its own copies
+            self.obs = self._obs_out.clone()
         elif self.use_graph and not self._graph_failed and self._eager_steps >= 2:
             self._capture_step(actions)
         else:
             self._step_device(actions)
             self._eager_steps += 1
         self.common_step_counter += 1
-        self.extras = {"time_outs": self.time_out_buf}
+        graph = self._graph is not None
+        self.extras = {"time_outs": self.time_out_buf.clone() if graph else self.time_out_buf}
         if self.common_step_counter % self.num_steps_per_env == 0:   # once per rollout: the host reads
             self.extras["log"] = self._flush_log()
             if self.sim.check_overflow():
                 self.extras["log"]["/sim/overflow"] = 1.0
+        if graph:
+            return self.obs, self.rew_buf.clone(), self.reset_buf.clone(), self.extras
         return self.obs, self.rew_buf, self.reset_buf, self.extras
 
     def _step_device(self, actions):
@@ -240,7 +246,9 @@ class LeggedRobot(VecEnv):
         finally:
             sim.in_capture = False
         self._graph = graph
+        self._obs_out = self.obs   # the captured step's observation buffers
         graph.replay()   # capturing recorded the step without running it
+        self.obs = self._obs_out.clone()
 
     # ------------------------------------------------------------------ state
     def _update_state(self, track=True):
