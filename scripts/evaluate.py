@@ -107,6 +107,8 @@ def main(argv=None):
     p.add_argument("--seeds", type=positive(int), default=3, help="with --table: seeds of SRL and RL-only")
     p.add_argument("--max_iterations", type=positive(int), help="with --table: PPO iterations per run (task default)")
     p.add_argument("--num_envs", type=positive(int), help="with --table: envs per training run")
+    p.add_argument("--parallel", type=positive(int), default=1,
+                   help="with --table: training runs at once (one GPU runs several side by side)")
     args = p.parse_args(argv)
     if args.table:
         return performance(p, args)
@@ -179,7 +181,7 @@ def performance(p, args):
     try:
         rows, md = performance_table(ROOT, os.path.join(LOGS_DIR, train_cfg.runner.experiment_name), args.robot,
                                      args.seeds, args.max_iterations or train_cfg.runner.max_iterations,
-                                     args.num_envs, args.trials, device)
+                                     args.num_envs, args.trials, device, parallel=args.parallel)
     except RuntimeError as e:
         p.error(str(e))
     out = args.out or os.path.join(LOGS_DIR, "eval", f"performance_{args.robot}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}")

@@ -34,7 +34,7 @@ def test_performance_table_trains_what_is_missing_then_reuses(tmp_path):
     cmd = [sys.executable, os.path.join(ROOT, "scripts", "evaluate.py"), "--table", "performance", "--robot", "go2",
            "--seeds", "1", "--max_iterations", "2", "--num_envs", "8", "--trials", "2", "--device", "cpu", "--out", str(out)]
     env = {**os.environ, "LEGGED_SRL_LOGS": str(logs)}
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
+    r = subprocess.run(cmd + ["--parallel", "2"], capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
     assert r.returncode == 0, r.stderr[-2000:]
     rows = json.loads((out / "performance.json").read_text())["rows"]
     assert [x["key"] for x in rows] == ["srl", "rlonly", "sliponly", "nofsm", "novel"]

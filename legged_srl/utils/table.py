@@ -43,13 +43,36 @@ def find_run(log_root, name):
 
 def train(root, task, name, flags, seed, max_iterations, num_envs, device):
     """Train one run with scripts/train.py (a subprocess: a clean process per run)."""
+    _run(train_cmd(root, task, name, flags, seed, max_iterations, num_envs, device), f"training {name}")
+
+
+def train_many(root, task, jobs, max_iterations, num_envs, device, parallel, log=print):
+    """Train jobs [(name, flags, seed)] with up to ``parallel`` train.py processes at once (one GPU
+    runs several: each gets a share of it); RuntimeError naming the first that failed."""
+    pending, running = list(jobs), []
+    while pending or running:
+        while pending and len(running) < max(1, parallel):
+            name, flags, seed = pending.pop(0)
+            log(f"training {task} {name} ({max_iterations} iterations) ...")
+            cmd = train_cmd(root, task, name, flags, seed, max_iterations, num_envs, device)
+            running.append((name, subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)))
+        name, proc = running.pop(0)
+        _, err = proc.communicate()
+        if proc.returncode:
+            for _, other in running:
+                other.terminate()
+            last = err.strip().splitlines()[-1] if err.strip() else f"exit {proc.returncode}"
+            raise RuntimeError(f"training {name} failed: {last}")
+
+
+def train_cmd(root, task, name, flags, seed, max_iterations, num_envs, device):
     cmd = [sys.executable, os.path.join(root, "scripts", "train.py"), "--task", task, "--run_name", name,
            "--seed", str(seed), "--max_iterations", str(max_iterations), "--headless", *flags]
     if num_envs:
         cmd += ["--num_envs", str(num_envs)]
     if device:
         cmd += ["--device", device]
-    _run(cmd, f"training {name}")
+    return cmd
 
 
 def _run(cmd, what):
@@ -122,9 +145,14 @@ def mean_spread(values):
     return float(np.mean(v)), float(np.max(v) - np.min(v)) if len(v) > 1 else 0.0
 
 
-def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, trials, device, log=print):
-    """Train what is missing (runs named perf_<method>_s<seed>), evaluate, return (rows, markdown)."""
+def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, trials, device, log=print,
+                      parallel=1):
+    """Train what is missing (runs named perf_<method>_s<seed>; ``parallel`` at once), evaluate,
+    return (rows, markdown)."""
     task = ROBOT_TASKS[robot]
+    missing = [(run_name(key, seed), flags, seed) for _, key, flags, _ in METHODS if flags is not None
+               for seed in range(seeds if key in MULTI_SEED else 1) if find_run(log_root, run_name(key, seed)) is None]
+    train_many(root, task, missing, max_iterations, num_envs, device, parallel, log)
     rows = []
     for label, key, flags, paper in METHODS:
         steps, success, runs = [], [], []
@@ -134,14 +162,8 @@ def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, tr
             success.append(sim2sim_success(bundle, task, trials, 0))
         else:
             for seed in range(seeds if key in MULTI_SEED else 1):
-                name = run_name(key, seed)
-                run = find_run(log_root, name)
-                if run is None:
-                    log(f"training {task} {name} ({max_iterations} iterations) ...")
-                    train(root, task, name, flags, seed, max_iterations, num_envs, device)
-                    run = find_run(log_root, name)
-                else:
-                    log(f"using {run}")
+                run = find_run(log_root, run_name(key, seed))
+                log(f"using {run}")
                 runs.append(run)
                 steps.append(training_steps(run))
                 success.append(sim2sim_success(export_run(root, task, run, device), task, trials, seed))
