@@ -124,6 +124,14 @@ class DomainRandomizer:
         c, n = self.cfg, self.n
         push_every = max(1, int(round(c.push_interval_s / self.dt)))
         due = (episode_step > 0) & (episode_step % push_every == 0)
+        g_every = max(1, int(round(c.gravity_interval_s / self.dt)))
+        g_len = max(1, int(round(c.gravity_duration_s / self.dt)))
+        phase = episode_step % g_every
+        start = (episode_step > 0) & (phase == 0)
+        stop = (episode_step > g_len) & (phase == g_len)
+        change = start | stop
+        if self.dev.type == "cpu" and not bool((due | change).any()):
+            return   # the CPU may look (no device to sync with): nothing due, nothing to draw
         ang = self._u((0, 2 * math.pi), n)
         v = self._u((0, c.push_vel_xy), n)
         axis = torch.nn.functional.normalize(torch.randn(n, 3, generator=self.gen, device=self.dev), dim=-1)
@@ -134,12 +142,6 @@ class DomainRandomizer:
         qvel[:, 0:6] += kick.to(qvel.dtype)
         self.sim.set_qvel_masked(due, qvel)
         self.pushes += due.sum()
-        g_every = max(1, int(round(c.gravity_interval_s / self.dt)))
-        g_len = max(1, int(round(c.gravity_duration_s / self.dt)))
-        phase = episode_step % g_every
-        start = (episode_step > 0) & (phase == 0)
-        stop = (episode_step > g_len) & (phase == g_len)
-        change = start | stop
         delta = self._u((-c.gravity_delta, c.gravity_delta), n, 3) * start[:, None]
         self.gravity_delta.copy_(torch.where(change[:, None], delta, self.gravity_delta))
         self.sim.write_field_masked(GRAVITY_FIELD, change, self.nom[GRAVITY_FIELD] + self.gravity_delta)
