@@ -95,13 +95,14 @@ METRIC_ROWS = [("success rate", "success", "{:.3f}"), ("jumps / episode", "jumps
                ("velocity tracking error (%)", "vel_track_err_pct", "{:+.1f}"),
                ("jump distance commanded (m)", "jump_distance_commanded", "{:.3f}"),
                ("jump distance achieved (m)", "jump_distance_achieved", "{:.3f}"),
+               ("jump distance error, absolute (m)", "jump_distance_abs_err", "{:.3f}"),
                ("box landing rate (box jump)", "box_landed", "{:.3f}")]
 
 
 def summarize(metrics):
     out = {}
     for _, key, _ in METRIC_ROWS:
-        if key not in metrics:
+        if key not in metrics:   # box landing (box task only) and the per-jump distance error (below)
             continue
         v = np.asarray(metrics[key], dtype=np.float64)
         out[key] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
