@@ -169,3 +169,19 @@ def test_feedforward_stand_pose_is_default(robot_cfg, kind):
         _, a_np = ff_np.step(DT)
         _, a_t = ff_t.step(DT)
     np.testing.assert_allclose(a_t.numpy(), a_np, atol=1e-4)
+
+
+def test_feedforward_check_reports_the_push(capsys):
+    import os
+    import re
+    import sys
+
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts"))
+    import feedforward_check
+
+    assert feedforward_check.main(["--task", "go2_jump", "--steps", "72"]) == 0
+    out = capsys.readouterr().out
+    m = re.search(r"ground impulse x ([-+.\d]+) N s .* needs ([-+.\d]+)\), z ([-+.\d]+) N s", out)
+    assert m, out[-500:]
+    impulse_x, needed_x, impulse_z = (float(v) for v in m.groups())
+    assert needed_x > 0 and impulse_z > 0   # the SLIP pushes forward; the ground carried the push
