@@ -322,7 +322,7 @@ class LeggedRobot(VecEnv):
         values and every world, which is reset."""
         set_pd_gains(self.model, facts)
         for name in ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange"):
-            self.dr.nom[name] = self.sim.nominal(name)
+            self.dr.nom[name].copy_(self.sim.nominal(name))   # in place: a captured step reads these
         self.reset_idx(torch.arange(self.num_envs, device=self.device))
 
     def _log_episode(self, mask):
