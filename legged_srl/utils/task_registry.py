@@ -22,9 +22,13 @@ class TaskRegistry:
         return self.tasks[name]
 
     def get_cfgs(self, name, parser=None):
-        """Fresh (env_cfg, train_cfg) instances of a task."""
+        """Fresh (env_cfg, train_cfg) instances of a task; runs log under the task's name unless its
+        train config names an experiment."""
         _, env_cfg, train_cfg = self._lookup(name, parser)
-        return env_cfg(), train_cfg()
+        env, train = env_cfg(), train_cfg()
+        if train.runner.experiment_name is None:
+            train.runner.experiment_name = name
+        return env, train
 
     def get_env_class(self, name, parser=None):
         return self._lookup(name, parser)[0]

@@ -141,7 +141,7 @@ class LeggedRobotCfgPPO(BaseConfig):
         max_grad_norm = 1.0
 
     class runner:
-        experiment_name = "legged_srl"
+        experiment_name = None          # None: the task's name (logs/<task>/), set by the task registry
         run_name = ""
         max_iterations = 1500
         num_steps_per_env = 24

@@ -88,15 +88,4 @@ class Go2BoxJumpCfg(Go2JumpCfg):
 
 
 class Go2JumpCfgPPO(LeggedRobotCfgPPO):
-    class runner(LeggedRobotCfgPPO.runner):
-        experiment_name = "go2_jump"
-
-
-class Go2JumpRandomCfgPPO(Go2JumpCfgPPO):
-    class runner(Go2JumpCfgPPO.runner):
-        experiment_name = "go2_jump_random"
-
-
-class Go2BoxJumpCfgPPO(Go2JumpCfgPPO):
-    class runner(Go2JumpCfgPPO.runner):
-        experiment_name = "go2_box_jump"
+    """PPO for the Go2 tasks: the default preset as it is (each task logs under its own name)."""

@@ -67,10 +67,4 @@ class X02JumpRandomCfg(X02JumpCfg):
 
 
 class X02JumpCfgPPO(LeggedRobotCfgPPO):
-    class runner(LeggedRobotCfgPPO.runner):
-        experiment_name = "x02_jump"
-
-
-class X02JumpRandomCfgPPO(X02JumpCfgPPO):
-    class runner(X02JumpCfgPPO.runner):
-        experiment_name = "x02_jump_random"
+    """PPO for the X02 tasks: the default preset as it is (each task logs under its own name)."""
