@@ -37,7 +37,7 @@ def train_backend_trials(task, bundle, meta, trials, domain_rand, sim, device, s
     import onnxruntime as ort
     import torch
 
-    from legged_srl.utils.metrics import EpisodeRecorder
+    from legged_srl.utils.metrics import EpisodeRecorder, on_box
 
     cfg, _ = task_registry.get_cfgs(task)
     cfg.env.num_envs = trials
@@ -54,10 +54,9 @@ def train_backend_trials(task, bundle, meta, trials, domain_rand, sim, device, s
         act = sess.run(None, {"obs": c(obs["policy"]).astype(np.float32)})[0]
         obs, _, _, _ = env.step(torch.as_tensor(act, device=env.device))
         t = env.targets
-        box = cfg.terrain.box_front_x
-        on_box = None if box is None else c((env.contact & (env.feet_world[..., 0] >= box)).all(-1))
+        top = on_box(env.contact, env.feet_world[..., 0], cfg.terrain)
         rec.update(c(env.base_quat), c(env.com_pos), c(env.com_vel), c(t.com_pos), c(t.com_vel), c(env.feet_base),
-                   c(env.ff.foot_targets(t)), c(env.contact), c(gen.command), on_box=on_box)
+                   c(env.ff.foot_targets(t)), c(env.contact), c(gen.command), on_box=None if top is None else c(top))
     return rec.results(), rec, type(env.sim).__name__
 
 

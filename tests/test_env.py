@@ -10,14 +10,15 @@ from legged_srl.utils.task_registry import task_registry
 TASKS = ["x02_jump", "go2_jump"]
 
 
-def make_env(task, n=4, dr=False, **over):
+def make_env(task, n=4, dr=False, backend="mujoco", device="cpu", graph_step=True, **over):
     cfg, _ = task_registry.get_cfgs(task)
     cfg.env.num_envs = n
     cfg.domain_rand.enabled = dr
     cfg.init_state.joint_noise = 0.0
+    cfg.sim.graph_step = graph_step
     for k, v in over.items():
         setattr(cfg.control, k, v)
-    return task_registry.get_env_class(task)(cfg, sim_backend="mujoco", sim_device="cpu")
+    return task_registry.get_env_class(task)(cfg, sim_backend=backend, sim_device=device)
 
 
 @pytest.mark.parametrize("task,size", [("x02_jump", 28), ("go2_jump", 32)])
@@ -172,23 +173,16 @@ def test_masked_step_matches_indexed_step(task):
     graph) computes what the CPU step (index resets) does: same backend, same actions, time-outs
     and falls in the run. DR off and no joint noise, so the comparison does not depend on how
     many random numbers either path draws; the privileged observation is noise-free."""
-    envs = []
-    for sync_free in (False, True):
-        cfg, _ = task_registry.get_cfgs(task)
-        cfg.env.num_envs = 4
-        cfg.domain_rand.enabled = False
-        cfg.init_state.joint_noise = 0.0
-        env = task_registry.get_env_class(task)(cfg, sim_backend="warp", sim_device="cpu")
-        env._sync_free = sync_free
+    envs = [make_env(task, 4, backend="warp") for _ in range(2)]
+    envs[1]._sync_free = True
+    for env in envs:
         env.episode_length_buf = torch.tensor([0, 990, 995, 0])   # two time-outs within the run
-        envs.append(env)
     gen = torch.Generator().manual_seed(0)
     resets = 0
     for i in range(40):
         a = torch.rand(4, envs[0].num_actions, generator=gen) * 2 - 1
         a[3] = 1.0 if i < 20 else -1.0   # world 3 is driven to its joint limits
-        out = [env.step(a) for env in envs]
-        (o0, r0, d0, e0), (o1, r1, d1, e1) = out
+        (o0, r0, d0, e0), (o1, r1, d1, e1) = [env.step(a) for env in envs]
         torch.testing.assert_close(o1["privileged"], o0["privileged"], atol=1e-4, rtol=1e-4)
         torch.testing.assert_close(r1, r0, atol=1e-4, rtol=1e-4)
         assert torch.equal(d0, d1) and torch.equal(e0["time_outs"], e1["time_outs"])
@@ -202,16 +196,9 @@ def test_masked_step_matches_indexed_step(task):
 def test_captured_step_matches_eager_step_on_the_gpu(task):
     """The env step replayed as one CUDA graph (torch + MuJoCo Warp) computes what the eager step
     does, resets included; and its random numbers (observation noise) change from step to step."""
-    envs = []
-    for graph in (False, True):
-        cfg, _ = task_registry.get_cfgs(task)
-        cfg.env.num_envs = 64
-        cfg.domain_rand.enabled = False
-        cfg.init_state.joint_noise = 0.0
-        cfg.sim.graph_step = graph
-        env = task_registry.get_env_class(task)(cfg, sim_backend="warp", sim_device="cuda:0")
+    envs = [make_env(task, 64, backend="warp", device="cuda:0", graph_step=graph) for graph in (False, True)]
+    for env in envs:
         env.episode_length_buf = torch.arange(64, device="cuda:0") * 15   # time-outs all along the run
-        envs.append(env)
     gen = torch.Generator(device="cuda:0").manual_seed(0)
     resets, noise, kept = 0, [], None
     for _ in range(120):

@@ -23,6 +23,7 @@ import math
 
 import torch
 
+from ..utils.xp import Arrays
 from .base import GRAVITY_FIELD
 
 
@@ -41,6 +42,7 @@ class DomainRandomizer:
         self.base = int(base_body)
         self.dt = float(control_dt)
         self.gen = torch.Generator(device=self.dev).manual_seed(int(seed))
+        self.arr = Arrays("torch", self.dev)
         self.nom = {name: sim.nominal(name) for name in
                     ("body_mass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
                      "actuator_biasprm", "actuator_forcerange", GRAVITY_FIELD)}
@@ -66,7 +68,7 @@ class DomainRandomizer:
 
         Masked throughout: values are drawn for every env and kept where the mask is set, so a
         training step never reads the mask on the host (no sync; CUDA-graph capturable)."""
-        m = self._mask(env_ids)
+        m = self.arr.mask(self.n, env_ids)
         c, n, nu = self.cfg, self.n, self.nu
         keep = lambda new, old: torch.where(m.view((n,) + (1,) * (old.dim() - 1)), new, old)  # noqa: E731
         if self.enabled:
@@ -80,13 +82,6 @@ class DomainRandomizer:
             self.kd_scale.copy_(keep(self._u(c.kd_scale, n, nu), self.kd_scale))
         self.gravity_delta.copy_(keep(torch.zeros_like(self.gravity_delta), self.gravity_delta))
         self._write(m)
-
-    def _mask(self, env_ids):
-        if isinstance(env_ids, torch.Tensor) and env_ids.dtype == torch.bool:
-            return env_ids
-        m = torch.zeros(self.n, dtype=torch.bool, device=self.dev)
-        m[torch.as_tensor(env_ids, device=self.dev).long()] = True
-        return m
 
     def _write(self, m):
         """Write the model fields of the masked worlds from the current parameters."""

@@ -31,6 +31,13 @@ def ground_height(x, terrain):
     return xp.where(x >= float(terrain.box_front_x), 0 * x + float(terrain.box_height), 0 * x)
 
 
+def on_box(down, feet_x, terrain):
+    """(N,) every foot down on the box top (box-jump scene), or None on flat ground."""
+    if terrain.box_front_x is None:
+        return None
+    return (down & (feet_x >= float(terrain.box_front_x))).all(-1)
+
+
 def touched_down(down):
     """(...,) the robot has landed: both feet of a biped, or at least a pair of a quadruped's."""
     return down.all(-1) if down.shape[-1] == 2 else down.sum(-1) >= 2

@@ -17,7 +17,7 @@ from ..sim import default_qpos, load_model
 from ..sim.domain_rand import DomainRandomizer
 from ..sim.model import foot_contact_heights, joint_qpos_adr, set_pd_gains
 from ..sim.mujoco_sim import MujocoSim
-from .metrics import EpisodeRecorder, feet_down, ground_height, touched_down
+from .metrics import EpisodeRecorder, feet_down, ground_height, on_box, touched_down
 
 PHYSICS_DT = 0.001
 
@@ -79,8 +79,7 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         fb = obs_decl.quat_rotate_inverse(np.repeat(qpos[:, None, 3:7], len(feet), 1), fw - qpos[:, None, 0:3])
         t = gen.targets()
         rec.update(qpos[:, 3:7], sens("com_pos"), sens("com_vel"), t.com_pos, t.com_vel, fb,
-                   runtime.ff.foot_targets(t), down, gen.command,
-                   on_box=(down & (fw[..., 0] >= terrain.box_front_x)).all(-1) if box else None)
+                   runtime.ff.foot_targets(t), down, gen.command, on_box=on_box(down, fw[..., 0], terrain))
     out = rec.results()
     out["runtime_damping"] = runtime.damping.astype(float)
     return out, rec

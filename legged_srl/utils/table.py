@@ -41,14 +41,10 @@ def find_run(log_root, name):
     return os.path.join(log_root, runs[-1]) if runs else None
 
 
-def train(root, task, name, flags, seed, max_iterations, num_envs, device):
-    """Train one run with scripts/train.py (a subprocess: a clean process per run)."""
-    _run(train_cmd(root, task, name, flags, seed, max_iterations, num_envs, device), f"training {name}")
-
-
 def train_many(root, task, jobs, max_iterations, num_envs, device, parallel, log=print):
-    """Train jobs [(name, flags, seed)] with up to ``parallel`` train.py processes at once (one GPU
-    runs several: each gets a share of it); RuntimeError naming the first that failed."""
+    """Train jobs [(name, flags, seed)] with scripts/train.py, a clean process per run, up to
+    ``parallel`` at once (one GPU runs several: each gets a share of it); RuntimeError naming the
+    first that failed."""
     pending, running = list(jobs), []
     while pending or running:
         while pending and len(running) < max(1, parallel):

@@ -66,7 +66,8 @@ class LeggedRobot(VecEnv):
         self.use_feedforward = kind != "none"
         self.ff = make_feedforward(cfg, n, backend="torch", device=dev, seed=seed)
         self.dr = DomainRandomizer(cfg.domain_rand, self.sim, self.model.body(cfg.asset.base_body).id, self.dt, seed)
-        self.jump = JumpTracker(n, Arrays("torch", dev))
+        self.arr = Arrays("torch", dev)
+        self.jump = JumpTracker(n, self.arr)
 
         self.n_obs = obs_decl.obs_dim(self.num_actions)
         self._episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
@@ -159,24 +160,24 @@ class LeggedRobot(VecEnv):
         if self._graph is not None:
             self._actions_in.copy_(actions)
             self._graph.replay()
-            # the replay writes the same output buffers every step; rsl_rl keeps the observation it
-            # acted on (by reference) until after the step, so each step hands out its own copies
-            self.obs = self._obs_out.clone()
         elif self.use_graph and not self._graph_failed and self._eager_steps >= 2:
             self._capture_step(actions)
         else:
             self._step_device(actions)
             self._eager_steps += 1
+        rew, done, time_out = self.rew_buf, self.reset_buf, self.time_out_buf
+        if self._graph is not None:
+            # every replay writes the same output buffers; rsl_rl keeps the observation it acted on
+            # (by reference) until after the step, so each step hands out its own copies
+            self.obs = self._obs_out.clone()
+            rew, done, time_out = rew.clone(), done.clone(), time_out.clone()
         self.common_step_counter += 1
-        graph = self._graph is not None
-        self.extras = {"time_outs": self.time_out_buf.clone() if graph else self.time_out_buf}
+        self.extras = {"time_outs": time_out}
         if self.common_step_counter % self.num_steps_per_env == 0:   # once per rollout: the host reads
             self.extras["log"] = self._flush_log()
             if self.sim.check_overflow():
                 self.extras["log"]["/sim/overflow"] = 1.0
-        if graph:
-            return self.obs, self.rew_buf.clone(), self.reset_buf.clone(), self.extras
-        return self.obs, self.rew_buf, self.reset_buf, self.extras
+        return self.obs, rew, done, self.extras
 
     def _step_device(self, actions):
         """One control step, all on the device (no host reads): capturable into a CUDA graph."""
@@ -248,7 +249,6 @@ class LeggedRobot(VecEnv):
         self._graph = graph
         self._obs_out = self.obs   # the captured step's observation buffers
         graph.replay()   # capturing recorded the step without running it
-        self.obs = self._obs_out.clone()
 
     # ------------------------------------------------------------------ state
     def _update_state(self, track=True):
@@ -285,9 +285,7 @@ class LeggedRobot(VecEnv):
     # ------------------------------------------------------------------ reset
     def reset_idx(self, env_ids):
         """Reset the worlds env_ids (indices or an (N,) bool mask)."""
-        mask = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
-        mask[env_ids] = True
-        self._reset(mask)
+        self._reset(self.arr.mask(self.num_envs, env_ids))
 
     def _reset(self, mask):
         """Reset the masked worlds: new DR parameters, the default pose with joint noise, the SLIP
