@@ -107,3 +107,27 @@ def test_torchrun_two_ranks_on_the_cpu():
     new = [d for d in runs(exp) if os.path.isfile(os.path.join(d, "model_1.pt"))]
     assert new, r.stdout[-2000:]
     assert "Total steps: 768" in r.stdout   # 2 iterations x 24 steps x 8 envs x 2 ranks
+
+
+def test_episode_logger_fills_the_buffers_rsl_rl_would():
+    """EpisodeLogger keeps episode returns/lengths on the device and gathers them once per
+    iteration; the 100-episode buffers must hold what rsl_rl's per-step Logger puts there."""
+    import torch
+    from rsl_rl.utils.logger import Logger
+    from legged_srl.utils.ppo import EpisodeLogger
+
+    cfg = {"algorithm": {}, "num_steps_per_env": 24}
+    ref, ours = (cls(log_dir=None, cfg=cfg, env_cfg={}, num_envs=50, is_distributed=False, gpu_world_size=1,
+                     gpu_global_rank=0, device="cpu") for cls in (Logger, EpisodeLogger))
+    ref.writer = ours.writer = object()   # both count episodes only while a writer exists
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(5):
+        for _ in range(24):
+            rew, done = torch.rand(50, generator=gen), (torch.rand(50, generator=gen) < 0.05).long()
+            ref.process_env_step(rew, done, {})
+            ours.process_env_step(rew, done, {})
+        assert len(ours.lenbuffer) <= len(ref.lenbuffer)
+        ours.gather_finished()
+        assert list(ours.lenbuffer) == list(ref.lenbuffer) and len(ref.lenbuffer) > 0
+        assert torch.allclose(torch.tensor(list(ours.rewbuffer)), torch.tensor(list(ref.rewbuffer)))
+    assert len(ref.lenbuffer) == 100

@@ -5,6 +5,7 @@ import re
 
 import torch
 from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils.logger import Logger
 
 from .config import class_to_dict
 
@@ -47,7 +48,9 @@ def rsl_rl_cfg(train_cfg):
         "save_interval": run["save_interval"],
         "run_name": run["run_name"],
         "logger": "tensorboard",
-        "check_for_nan": True,
+        # the env resets non-finite worlds itself and its outputs are finite (LeggedRobot._reset,
+        # _compute_observations): rsl_rl's check would read the device from the host every step
+        "check_for_nan": False,
         # the actor sees the declared observation; the critic also the privileged group
         "obs_groups": {"actor": ["policy"], "critic": ["policy", "privileged"]},
         "algorithm": {"class_name": "PPO", **alg},
@@ -56,9 +59,50 @@ def rsl_rl_cfg(train_cfg):
     }
 
 
+class EpisodeLogger(Logger):
+    """rsl_rl's Logger with its per-step episode bookkeeping kept on the device: the returns and
+    lengths of finished episodes are gathered once per iteration (in ``log``) instead of with a host
+    read every step. The buffers it fills (last 100 episodes, in step order) are the same."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._finished = []   # per step: (done, return so far, length so far), on the device
+
+    def process_env_step(self, rewards, dones, extras, intrinsic_rewards=None):
+        if self.writer is None or intrinsic_rewards is not None:
+            return super().process_env_step(rewards, dones, extras, intrinsic_rewards)
+        if "episode" in extras or "log" in extras:
+            self.ep_extras.append(extras.get("episode", extras.get("log")))
+        self.cur_reward_sum += rewards
+        self.cur_episode_length += 1
+        done = dones > 0
+        self._finished.append((done.clone(), self.cur_reward_sum.clone(), self.cur_episode_length.clone()))
+        self.cur_reward_sum.masked_fill_(done, 0.0)
+        self.cur_episode_length.masked_fill_(done, 0.0)
+
+    def gather_finished(self):
+        """Move the finished episodes kept since the last call into the 100-episode buffers."""
+        finished, self._finished = self._finished, []
+        if finished:
+            done, ret, length = (torch.stack(t) for t in zip(*finished))
+            self.rewbuffer.extend(ret[done].tolist())
+            self.lenbuffer.extend(length[done].tolist())
+
+    def log(self, *args, **kwargs):
+        self.gather_finished()
+        return super().log(*args, **kwargs)
+
+
 class SrlRunner(OnPolicyRunner):
-    """OnPolicyRunner whose checkpoints also carry the env's step counter (the reward stage), and
-    whose torchrun path also runs on the CPU."""
+    """OnPolicyRunner whose checkpoints also carry the env's step counter (the reward stage), whose
+    episode bookkeeping reads the device once per iteration (EpisodeLogger), and whose torchrun path
+    also runs on the CPU."""
+
+    def __init__(self, env, train_cfg, log_dir=None, device="cpu"):
+        super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        self.logger = EpisodeLogger(log_dir=log_dir, cfg=self.cfg, env_cfg=self.env.cfg, num_envs=self.env.num_envs,
+                                    is_distributed=self.is_distributed, gpu_world_size=self.gpu_world_size,
+                                    gpu_global_rank=self.gpu_global_rank, device=self.device)
 
     def _configure_multi_gpu(self):
         """rsl_rl's set-up (NCCL, one GPU per rank) on GPUs; with --device cpu the same ranks over

@@ -414,4 +414,7 @@ class LeggedRobot(VecEnv):
         state = (self.targets.state.long()[:, None] == self._state_ids).float()   # one-hot FSM state
         privileged = torch.cat([clean, self.base_pos[:, 2:3], slip_err, self.targets.com_vel, state,
                                 self.contact.float(), self.dr.privileged()], -1)
+        # finite by construction (non-finite worlds were reset above); the guard keeps one missed
+        # world from reaching the policy, so the runner needs no per-step NaN check
+        policy, privileged = torch.nan_to_num(policy), torch.nan_to_num(privileged)
         return TensorDict({"policy": policy, "privileged": privileged}, batch_size=[self.num_envs], device=self.device)
