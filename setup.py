@@ -21,5 +21,6 @@ setup(
         "tensorboard==2.22.0",
         "matplotlib==3.11.2",
     ],
-    extras_require={"dev": ["pytest==9.2.0"]},
+    # play.py --video: the MP4 writer (imageio-ffmpeg ships its own ffmpeg binary)
+    extras_require={"dev": ["pytest==9.2.0"], "video": ["imageio==2.38.1", "imageio-ffmpeg==0.8.1"]},
 )

@@ -37,7 +37,7 @@ def train_backend_trials(task, bundle, meta, trials, domain_rand, sim, device, s
     import onnxruntime as ort
     import torch
 
-    from legged_srl.utils.metrics import EpisodeRecorder, on_box
+    from legged_srl.utils.metrics import env_recorder, record_env_step
 
     cfg, _ = task_registry.get_cfgs(task)
     cfg.env.num_envs = trials
@@ -45,48 +45,13 @@ def train_backend_trials(task, bundle, meta, trials, domain_rand, sim, device, s
     env = task_registry.get_env_class(task)(cfg, sim_backend=sim, sim_device=device, seed=seed)
     env.use_pd_gains(meta)  # the bundle's PD, as on the robot
     sess = ort.InferenceSession(os.path.join(bundle, "policy.onnx"), providers=["CPUExecutionProvider"])
-    gen = env.ff.gen
-    offset = (torch.stack([env.com_pos[:, 0], env.com_pos[:, 2]], -1) - gen.targets().com_pos).cpu().numpy()
-    rec = EpisodeRecorder(trials, env.dt, offset, cfg.termination.max_pitch_deg, cfg.termination.max_roll_deg)
+    rec = env_recorder(env)
     obs = env.get_observations()
-    c = lambda x: x.detach().cpu().numpy()  # noqa: E731
     for _ in range(env.max_episode_length - 1):   # the last step would time out and reset
-        act = sess.run(None, {"obs": c(obs["policy"]).astype(np.float32)})[0]
+        act = sess.run(None, {"obs": obs["policy"].cpu().numpy().astype(np.float32)})[0]
         obs, _, _, _ = env.step(torch.as_tensor(act, device=env.device))
-        t = env.targets
-        top = on_box(env.contact, env.feet_world[..., 0], cfg.terrain)
-        rec.update(c(env.base_quat), c(env.com_pos), c(env.com_vel), c(t.com_pos), c(t.com_vel), c(env.feet_base),
-                   c(env.ff.foot_targets(t)), c(env.contact), c(gen.command), on_box=None if top is None else c(top))
+        record_env_step(rec, env)
     return rec.results(), rec, type(env.sim).__name__
-
-
-def plots(out, traces, task):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    files = []
-    for name, keys, ylabel in [("velocity", [("vx", "vx_target"), ("vz", "vz_target")], "CoM velocity (m/s)"),
-                               ("body_position_error", [("pos_err", None)], "body position error (m)"),
-                               ("foot_error", [("foot_err", None)], "foot error, base frame (m)"),
-                               ("body_height", [("com_z", "com_z_target")], "CoM height (m)")]:
-        fig, axes = plt.subplots(1, len(traces), figsize=(6 * len(traces), 3.2), squeeze=False)
-        for ax, (label, tr) in zip(axes[0], traces.items()):
-            for k, ref in keys:
-                ax.plot(tr["t"], tr[k], label=k)
-                if ref:
-                    ax.plot(tr["t"], tr[ref], "--", label=ref)
-            ax.set_title(f"{task}: {label}")
-            ax.set_xlabel("time (s)")
-            ax.set_ylabel(ylabel)
-            ax.legend(fontsize=7)
-        fig.tight_layout()
-        path = os.path.join(out, f"{name}.png")
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        files.append(path)
-    return files
 
 
 def main(argv=None):
@@ -162,7 +127,9 @@ def main(argv=None):
         json.dump({"task": args.task, "bundle": bundle, "trials": args.trials, "domain_rand": dr,
                    "training_backend": {"sim": backend, "summary": s_train},
                    "sim2sim": {"summary": s_s2s}, "paper": paper}, fh, indent=1)
-    files = plots(out, {f"training ({backend})": rec_train.trace, "sim2sim": rec_s2s.trace}, args.task)
+    from legged_srl.utils.figures import trace_plots
+
+    files = trace_plots(out, {f"training ({backend})": rec_train.trace, "sim2sim": rec_s2s.trace}, args.task)
     print(f"wrote {out}/eval.json, eval.md, " + ", ".join(os.path.basename(f) for f in files))
     return 0
 

@@ -3,8 +3,13 @@
     python scripts/play.py --task go2_jump                        # latest run, latest checkpoint
     python scripts/play.py --task go2_jump --load_run RUN --checkpoint 300 --bundle deploy/policies/go2_jump
 
+    python scripts/play.py --task go2_jump --video                # + play/play.mp4 of world 0
+
 Writes policy.onnx (normalizer inside, metadata) and deploy.yaml to
-logs/<experiment>/<run>/exported/ (and to --bundle when given), and prints the jump metrics.
+logs/<experiment>/<run>/exported/ (and to --bundle when given), prints the jump metrics, and writes
+the figures of world 0 (velocity vs target, body-position error, foot error; PNG) to
+logs/<experiment>/<run>/play/. --video renders world 0 to play.mp4 there with MuJoCo's offscreen
+renderer (EGL on a GPU machine, OSMesa on a CPU machine; MUJOCO_GL overrides).
 """
 import os
 import sys
@@ -40,12 +45,19 @@ def main(argv=None):
     p.add_argument("--steps", type=int, default=999, help="control steps to roll out (999: one episode, before its time-out reset)")
     p.add_argument("--bundle", help="also write the bundle to this folder (e.g. deploy/policies/go2_jump)")
     p.add_argument("--no_domain_rand", action="store_true")
+    p.add_argument("--video", action="store_true", help="render world 0 to <run>/play/play.mp4")
     args = p.parse_args(argv)
+    if args.video:
+        from legged_srl.utils.video import choose_gl
+
+        choose_gl()   # before mujoco is imported
     env_cfg, train_cfg = task_registry.get_cfgs(args.task, p)
 
     import torch
 
     from legged_srl.utils.export import export_bundle
+    from legged_srl.utils.figures import trace_plots
+    from legged_srl.utils.metrics import env_recorder, record_env_step
     from legged_srl.utils.ppo import SrlRunner, device_of, check_checkpoint, find_checkpoint, rsl_rl_cfg
 
     try:
@@ -68,16 +80,34 @@ def main(argv=None):
     except ValueError as e:
         p.error(str(e))
     policy = runner.get_inference_policy(device)
+    play_dir = os.path.join(os.path.dirname(path), "play")
+    video = None
+    if args.video:
+        from legged_srl.utils.video import FRAME_EVERY, VideoError, VideoRecorder
+
+        try:
+            video = VideoRecorder(env.model, env_cfg.asset.base_body, fps=1.0 / (FRAME_EVERY * env.dt))
+        except VideoError as e:
+            p.error(str(e))
+    rec = env_recorder(env, n=1)
     obs = env.get_observations()
     falls = 0
     with torch.inference_mode():
-        for _ in range(args.steps):
+        for i in range(args.steps):
             obs, _, dones, extras = env.step(policy(obs))
             falls += int((dones & ~extras["time_outs"]).sum())
+            record_env_step(rec, env)
+            if video is not None and i % FRAME_EVERY == 0:
+                video.add(env.sim.qpos[0].cpu().numpy())
     s = env.jump.summary(torch.arange(env.num_envs, device=env.device))
     print(f"{args.task} ({path}): {env.num_envs} envs x {args.steps} steps, falls {falls}, "
           f"jumps/env {s['jumps'].mean():.1f}, apex {s['apex'].mean():.3f} m, flight {s['flight_time'].mean():.3f} s, "
           f"distance/jump {s['distance'].mean():.3f} m (command {tuple(env_cfg.commands.jump_distance)})")
+    files = trace_plots(play_dir, {f"world 0 ({type(env.sim).__name__})": rec.trace}, args.task)
+    if video is not None:
+        files.append(video.save(os.path.join(play_dir, "play.mp4")))
+        video.close()
+    print("wrote " + ", ".join(os.path.relpath(f) for f in files))
     outs = [os.path.join(os.path.dirname(path), "exported")] + ([args.bundle] if args.bundle else [])
     for out in outs:
         export_bundle(runner.alg.get_policy(), env, args.task, out)

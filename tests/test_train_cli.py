@@ -131,3 +131,35 @@ def test_episode_logger_fills_the_buffers_rsl_rl_would():
         assert list(ours.lenbuffer) == list(ref.lenbuffer) and len(ref.lenbuffer) > 0
         assert torch.allclose(torch.tensor(list(ours.rewbuffer)), torch.tensor(list(ref.rewbuffer)))
     assert len(ref.lenbuffer) == 100
+
+
+def test_play_exports_and_writes_figures_and_video(tmp_path):
+    """play.py on a fresh checkpoint: the bundle, the figures of world 0, and with --video an MP4 of
+    moving frames where offscreen OpenGL (OSMesa/EGL) and imageio exist, else a one-line error."""
+    exp = "test_play"
+    r = run("--task", "go2_jump", "--num_envs", "8", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp)
+    assert r.returncode == 0, r.stderr[-2000:]
+    run_dir = runs(exp)[-1]
+    play = [sys.executable, os.path.join(ROOT, "scripts", "play.py"), "--task", "go2_jump", "--experiment_name", exp,
+            "--num_envs", "2", "--steps", "60", "--device", "cpu", "--bundle", str(tmp_path / "bundle")]
+    r = subprocess.run(play, capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert os.path.isfile(tmp_path / "bundle" / "policy.onnx") and os.path.isfile(tmp_path / "bundle" / "deploy.yaml")
+    for name in ("velocity", "body_position_error", "foot_error", "body_height"):
+        assert os.path.getsize(os.path.join(run_dir, "play", f"{name}.png")) > 1000
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "osmesa")}
+    r = subprocess.run(play + ["--video"], capture_output=True, text=True, timeout=300, cwd=ROOT, env=env)
+    probe = ("import imageio_ffmpeg, mujoco; from legged_srl.utils.video import VideoRecorder; "
+             "VideoRecorder(mujoco.MjModel.from_xml_string('<mujoco><worldbody><body name=\"b\"/></worldbody></mujoco>'), 'b', 30)")
+    can_render = subprocess.run([sys.executable, "-c", probe], capture_output=True, cwd=ROOT, env=env).returncode == 0
+    if can_render:
+        assert r.returncode == 0, r.stderr[-2000:]
+        import imageio.v2 as imageio
+
+        reader = imageio.get_reader(os.path.join(run_dir, "play", "play.mp4"))
+        n = reader.count_frames()
+        first, last = reader.get_data(0).astype(float), reader.get_data(n - 1).astype(float)
+        assert n == 20 and first.shape == (360, 640, 3)
+        assert abs(first - last).mean() > 0.5   # the robot moved
+    else:
+        assert r.returncode == 2 and "--video:" in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]

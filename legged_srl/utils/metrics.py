@@ -191,3 +191,24 @@ class EpisodeRecorder:
         out["jump_distance_commanded"] = np.array(self.dist_cmd)
         out["jump_distance_achieved"] = np.array(self.dist_got)
         return out
+
+
+def env_recorder(env, n=None):
+    """An EpisodeRecorder over the first ``n`` (default all) worlds of a training env, the body
+    offset from the SLIP reference taken from the env's current state."""
+    import torch
+
+    n = env.num_envs if n is None else n
+    offset = torch.stack([env.com_pos[:, 0], env.com_pos[:, 2]], -1) - env.ff.gen.targets().com_pos
+    term = env.cfg.termination
+    return EpisodeRecorder(n, env.dt, offset[:n].cpu().numpy(), term.max_pitch_deg, term.max_roll_deg)
+
+
+def record_env_step(rec, env):
+    """Feed one control step of a training env (its first ``rec.n`` worlds) to ``rec``."""
+    n, t = rec.n, env.targets
+    c = lambda x: x[:n].detach().cpu().numpy()  # noqa: E731
+    top = on_box(env.contact, env.feet_world[..., 0], env.cfg.terrain)
+    rec.update(c(env.base_quat), c(env.com_pos), c(env.com_vel), c(t.com_pos), c(t.com_vel), c(env.feet_base),
+               c(env.ff.foot_targets(t)), c(env.contact), c(env.ff.gen.command), on_box=None if top is None else c(top))
+
