@@ -115,6 +115,7 @@ class EpisodeRecorder:
         self.last_land_x = None
         self.dist_cmd, self.dist_got = [], []
         self.trace_env = trace_env
+        self.on_box = None   # (N,) reached the box top, once update() is given on_box (box jump)
         self.trace = {k: [] for k in ("t", "vx", "vx_target", "vz", "vz_target", "pos_err", "foot_err", "com_z",
                                       "com_z_target")}
 
@@ -145,7 +146,8 @@ class EpisodeRecorder:
         c["vx_target"].append(np.where(al, slip_vel[:, 0], np.nan))
         c["speed"].append(np.where(al, np.linalg.norm(com_vel, axis=-1), np.nan))
         if on_box is not None:
-            self.on_box = getattr(self, "on_box", np.zeros(self.n, dtype=bool)) | (np.asarray(on_box, dtype=bool) & al)
+            seen = self.on_box if self.on_box is not None else np.zeros(self.n, dtype=bool)
+            self.on_box = seen | (np.asarray(on_box, dtype=bool) & al)
         air = ~np.asarray(feet_down, dtype=bool).any(-1) & al
         took = air & ~self.air_prev
         self.take_z = np.where(took, com[:, 2], self.take_z)
@@ -186,7 +188,7 @@ class EpisodeRecorder:
                 "foot_err_mean": np.nanmean(c["foot_err"], 0), "foot_err_max": np.nanmax(c["foot_err"], 0),
                 "vel_track_err_pct": vel_err,
             }
-        if hasattr(self, "on_box"):
+        if self.on_box is not None:
             out["box_landed"] = (self.on_box & (self.fell_at < 0)).astype(float)
         out["jump_distance_commanded"] = np.array(self.dist_cmd)
         out["jump_distance_achieved"] = np.array(self.dist_got)
@@ -194,14 +196,11 @@ class EpisodeRecorder:
 
 
 def env_recorder(env, n=None):
-    """An EpisodeRecorder over the first ``n`` (default all) worlds of a training env, the body
-    offset from the SLIP reference taken from the env's current state."""
-    import torch
-
+    """An EpisodeRecorder over the first ``n`` (default all) worlds of a training env, with the
+    env's body offset from the SLIP reference (set at each world's reset)."""
     n = env.num_envs if n is None else n
-    offset = torch.stack([env.com_pos[:, 0], env.com_pos[:, 2]], -1) - env.ff.gen.targets().com_pos
     term = env.cfg.termination
-    return EpisodeRecorder(n, env.dt, offset[:n].cpu().numpy(), term.max_pitch_deg, term.max_roll_deg)
+    return EpisodeRecorder(n, env.dt, env.slip_offset[:n].cpu().numpy(), term.max_pitch_deg, term.max_roll_deg)
 
 
 def record_env_step(rec, env):

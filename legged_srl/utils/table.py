@@ -28,6 +28,11 @@ METHODS = [
 MULTI_SEED = ("srl", "rlonly")   # >= 3 seeds for these (issue spec), one for each ablation
 
 
+def method_seeds(key, seeds):
+    """The seeds a method of the table is trained with: `seeds` for SRL and RL-only, one otherwise."""
+    return range(seeds if key in MULTI_SEED else 1)
+
+
 def run_name(key, seed):
     return f"perf_{key}_s{seed}"
 
@@ -147,7 +152,7 @@ def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, tr
     return (rows, markdown)."""
     task = ROBOT_TASKS[robot]
     missing = [(run_name(key, seed), flags, seed) for _, key, flags, _ in METHODS if flags is not None
-               for seed in range(seeds if key in MULTI_SEED else 1) if find_run(log_root, run_name(key, seed)) is None]
+               for seed in method_seeds(key, seeds) if find_run(log_root, run_name(key, seed)) is None]
     train_many(root, task, missing, max_iterations, num_envs, device, parallel, log)
     rows = []
     for label, key, flags, paper in METHODS:
@@ -157,7 +162,7 @@ def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, tr
             bundle = zero_policy_bundle(task, os.path.join(os.path.dirname(log_root), "eval", f"{task}_sliponly_bundle"))
             success.append(sim2sim_success(bundle, task, trials, 0))
         else:
-            for seed in range(seeds if key in MULTI_SEED else 1):
+            for seed in method_seeds(key, seeds):
                 run = find_run(log_root, run_name(key, seed))
                 log(f"using {run}")
                 runs.append(run)
