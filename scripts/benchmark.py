@@ -4,6 +4,7 @@ end-to-end PPO env-steps/s (rsl_rl learn loop), per task and number of envs.
     python scripts/benchmark.py                                   # go2_jump and x02_jump, 1024/4096/8192 on a GPU
     python scripts/benchmark.py --task go2_jump --num_envs 64 --sim mujoco warp --device cpu
     python scripts/benchmark.py --json out.json --ppo_iterations 3
+    python scripts/benchmark.py --task go2_jump --num_envs 4096 --breakdown   # + where a PPO iteration goes
 
 A "physics step" is one MuJoCo step of one world; an env step is one 100 Hz control step of one env
 (``decimation`` physics steps). Timings exclude the first call (kernel compile / graph capture).
@@ -55,18 +56,56 @@ def env_rate(env, seconds):
     return n * env.num_envs / (time.perf_counter() - t0)
 
 
-def ppo_rate(env, train_cfg, iterations):
+def make_runner(env, train_cfg):
     from legged_srl.utils.ppo import SrlRunner, rsl_rl_cfg
 
     cfg = rsl_rl_cfg(train_cfg)
     env.num_steps_per_env = cfg["num_steps_per_env"]
     runner = SrlRunner(env, cfg, log_dir=None, device=str(env.device))
-    runner.learn(1)
+    runner.learn(1)   # compile / capture outside the timing
     sync(env.device)
+    return runner
+
+
+def ppo_rate(runner, iterations):
+    env = runner.env
     t0 = time.perf_counter()
     runner.learn(iterations)
     sync(env.device)
-    return iterations * cfg["num_steps_per_env"] * env.num_envs / (time.perf_counter() - t0)
+    return iterations * env.num_steps_per_env * env.num_envs / (time.perf_counter() - t0)
+
+
+BREAKDOWN = ("act", "env_step", "store", "returns", "update")
+
+
+def ppo_breakdown(runner, iterations):
+    """ms per PPO iteration in each part of rsl_rl's learn loop, the same calls in the same order:
+    policy act, env step, storing the transition (+ episode logging), returns, update. A device
+    sync closes each part, so on a GPU the parts add up to a little more than an iteration of
+    learn() (which overlaps them)."""
+    import torch
+
+    env, alg, dev = runner.env, runner.alg, runner.env.device
+    ms = dict.fromkeys(BREAKDOWN, 0.0)
+
+    def part(name, fn, *a):
+        t0 = time.perf_counter()
+        out = fn(*a)
+        sync(dev)
+        ms[name] += (time.perf_counter() - t0) * 1e3
+        return out
+
+    obs = env.get_observations().to(dev)
+    for _ in range(iterations):
+        with torch.inference_mode():
+            for _ in range(env.num_steps_per_env):
+                actions = part("act", alg.act, obs)
+                obs, rewards, dones, extras = part("env_step", env.step, actions.to(env.device))
+                part("store", lambda: (alg.process_env_step(obs, rewards, dones, extras),
+                                       runner.logger.process_env_step(rewards, dones, extras)))
+            part("returns", alg.compute_returns, obs)
+        part("update", alg.update)
+    return {k: v / iterations for k, v in ms.items()}
 
 
 def main(argv=None):
@@ -77,6 +116,8 @@ def main(argv=None):
     p.add_argument("--device", default=None)
     p.add_argument("--seconds", type=float, default=3.0, help="timing window per measurement")
     p.add_argument("--ppo_iterations", type=int, default=5, help="0 skips the PPO measurement")
+    p.add_argument("--breakdown", action="store_true",
+                   help="also time each part of a PPO iteration (act, env step, store, returns, update)")
     p.add_argument("--json", help="write the results to this file")
     args = p.parse_args(argv)
     import torch
@@ -106,12 +147,23 @@ def main(argv=None):
                 row = {"task": task, "sim": sim, "num_envs": n,
                        "physics_steps_per_s": physics_rate(env, args.seconds),
                        "env_steps_per_s": env_rate(env, args.seconds)}
-                row["ppo_env_steps_per_s"] = ppo_rate(env, train_cfg, args.ppo_iterations) if args.ppo_iterations else None
+                runner = make_runner(env, train_cfg) if args.ppo_iterations else None
+                row["ppo_env_steps_per_s"] = ppo_rate(runner, args.ppo_iterations) if runner else None
+                if runner and args.breakdown:
+                    row["ppo_iteration_ms"] = ppo_breakdown(runner, args.ppo_iterations)
                 rows.append(row)
                 ppo = f"{row['ppo_env_steps_per_s']:>14,.0f}" if row["ppo_env_steps_per_s"] else f"{'-':>14}"
                 print(f"{task:<16}{sim:<8}{n:>6}{row['physics_steps_per_s']:>18,.0f}{row['env_steps_per_s']:>14,.0f}{ppo}",
                       flush=True)
-                del env
+                del env, runner
+    if any("ppo_iteration_ms" in r for r in rows):
+        print(f"\nms per PPO iteration ({', '.join(BREAKDOWN)}; a device sync after each part)")
+        print(f"{'task':<16}{'sim':<8}{'envs':>6}" + "".join(f"{k:>10}" for k in BREAKDOWN) + f"{'sum':>10}")
+        for r in rows:
+            b = r.get("ppo_iteration_ms")
+            if b:
+                print(f"{r['task']:<16}{r['sim']:<8}{r['num_envs']:>6}" + "".join(f"{b[k]:>10.1f}" for k in BREAKDOWN)
+                      + f"{sum(b.values()):>10.1f}")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"info": info, "results": rows}, f, indent=1)

@@ -1,0 +1,34 @@
+"""scripts/benchmark.py at tiny sizes on the CPU: a smoke test of every measurement, not a timing."""
+import json
+import os
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def test_benchmark_measures_both_cpu_backends_and_the_ppo_breakdown(tmp_path):
+    out = tmp_path / "bench.json"
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "benchmark.py"), "--task", "go2_jump",
+                        "--num_envs", "4", "--sim", "mujoco", "warp", "--device", "cpu", "--seconds", "0.05",
+                        "--ppo_iterations", "1", "--breakdown", "--json", str(out)],
+                       capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-2000:]
+    data = json.loads(out.read_text())
+    from legged_srl.utils.task_registry import task_registry
+
+    steps = task_registry.get_cfgs("go2_jump")[1].runner.num_steps_per_env
+    assert data["info"]["device"].startswith("CPU") and data["info"]["mujoco"]
+    rows = {row["sim"]: row for row in data["results"]}
+    assert set(rows) == {"mujoco", "warp"}
+    for row in rows.values():
+        assert row["num_envs"] == 4
+        assert row["physics_steps_per_s"] > 0 and row["env_steps_per_s"] > 0 and row["ppo_env_steps_per_s"] > 0
+        parts = row["ppo_iteration_ms"]
+        assert set(parts) == {"act", "env_step", "store", "returns", "update"}
+        assert all(v >= 0 for v in parts.values()) and parts["env_step"] > 0 and parts["update"] > 0
+        # the parts are the learn loop's own calls: they add up to about one learn() iteration
+        # (loose bounds: one iteration each, on a shared machine)
+        learn_ms = 1e3 * steps * 4 / row["ppo_env_steps_per_s"]
+        assert 0.25 * learn_ms < sum(parts.values()) < 4 * learn_ms
+    assert "ms per PPO iteration" in r.stdout
