@@ -138,7 +138,14 @@ def test_yaml_has_same_facts(bundle):
     assert json.loads(json.dumps(y)) == json.loads(json.dumps(meta))
 
 
-@pytest.mark.parametrize("task", ["go2_jump", "x02_jump"])
+SHIPPED = sorted(os.listdir(os.path.join(ROOT, "deploy", "policies")))
+
+
+def test_the_two_main_tasks_have_shipped_bundles():
+    assert {"go2_jump", "x02_jump"} <= set(SHIPPED)
+
+
+@pytest.mark.parametrize("task", SHIPPED)
 def test_sim2sim_runs_on_shipped_bundle(task, tmp_path):
     out = tmp_path / "m.json"
     r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", task, "--episodes", "5",
