@@ -29,6 +29,6 @@ def test_benchmark_measures_both_cpu_backends_and_the_ppo_breakdown(tmp_path):
         assert all(v >= 0 for v in parts.values()) and parts["env_step"] > 0 and parts["update"] > 0
         # the parts are the learn loop's own calls: they add up to about one learn() iteration
         # (loose bounds: one iteration each, on a shared machine)
-        learn_ms = 1e3 * steps * 4 / row["ppo_env_steps_per_s"]
+        learn_ms = 1e3 * steps * row["num_envs"] / row["ppo_env_steps_per_s"]
         assert 0.25 * learn_ms < sum(parts.values()) < 4 * learn_ms
     assert "ms per PPO iteration" in r.stdout
