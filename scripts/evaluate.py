@@ -42,6 +42,7 @@ def train_backend_trials(task, bundle, meta, trials, domain_rand, sim, device, s
     cfg, _ = task_registry.get_cfgs(task)
     cfg.env.num_envs = trials
     cfg.domain_rand.enabled = domain_rand
+    cfg.terrain.box_curriculum = False   # trials on the task's full box
     env = task_registry.get_env_class(task)(cfg, sim_backend=sim, sim_device=device, seed=seed)
     env.use_pd_gains(meta)  # the bundle's PD, as on the robot
     sess = ort.InferenceSession(os.path.join(bundle, "policy.onnx"), providers=["CPUExecutionProvider"])

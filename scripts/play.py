@@ -68,6 +68,7 @@ def main(argv=None):
     except ValueError as e:
         p.error(str(e))
     env_cfg.env.num_envs = args.num_envs or 16
+    env_cfg.terrain.box_curriculum = False   # the task's full box, not a training level
     if args.no_domain_rand:
         env_cfg.domain_rand.enabled = False
     env = task_registry.get_env_class(args.task)(env_cfg, sim_backend=args.sim, sim_device=device)

@@ -122,7 +122,9 @@ def test_disabled_reward_is_off():
 def test_box_task_reference_lands_on_the_box():
     """go2_box_jump: the SLIP reference's first landing is at the box height, and the robot
     model has the box in its scene."""
-    env = make_env("go2_box_jump", n=2)
+    cfg, _ = task_registry.get_cfgs("go2_box_jump")
+    cfg.env.num_envs, cfg.domain_rand.enabled, cfg.terrain.box_curriculum = 2, False, False
+    env = task_registry.get_env_class("go2_box_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
     assert env.model.geom("box").size[2] * 2 == pytest.approx(0.35)
     heights = []
     for _ in range(300):
@@ -132,6 +134,47 @@ def test_box_task_reference_lands_on_the_box():
             break
     assert max(heights) == pytest.approx(0.35, abs=1e-6)
     assert env.ff.gen.p_f[0, 1] == pytest.approx(0.35, abs=1e-6)
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "warp"])
+def test_box_curriculum_moves_the_box_and_what_stands_on_it(backend):
+    """go2_box_jump trains on a box that starts flush with the floor: a world whose episode ends
+    with every foot on the box goes one level up, any other one down (not below 0); the box the
+    physics sees moves with it, and the reference lands at the new height."""
+    env = make_env("go2_box_jump", n=3, backend=backend)
+    assert env.box_levels == 8 and torch.equal(env.box_level, torch.zeros(3, dtype=torch.long))
+    assert torch.allclose(env.box_height, torch.zeros(3))
+    front = env.cfg.terrain.box_front_x
+    env.box_level[:] = torch.tensor([3, 3, 0])
+    env.time_out_buf = torch.tensor([True, True, False])
+    env.contact = torch.ones(3, 4, dtype=torch.bool)
+    env.feet_world = torch.zeros(3, 4, 3)
+    env.feet_world[:, :, 0] = torch.tensor([front + 0.1, front - 0.5, front + 0.1])[:, None]
+    env._box_curriculum(torch.ones(3, dtype=torch.bool))
+    assert env.box_level.tolist() == [4, 2, 0]
+    h = 0.35 * torch.tensor([4, 2, 0]) / 7
+    assert torch.allclose(env.box_height, h)
+    assert torch.allclose(env.ground_height(torch.full((3, 4), front + 0.2)), h[:, None].expand(3, 4))
+    assert torch.allclose(env.ground_height(torch.full((3,), front - 0.1)), torch.zeros(3))
+    # drop the robot onto the box top in every world: it comes to rest at each world's own height
+    qpos = env.default_qpos.repeat(3, 1)
+    qpos[:, 0] = front + 0.6
+    qpos[:, 2] = h + 0.4
+    env.sim.reset(torch.arange(3), qpos, torch.zeros(3, env.model.nv))
+    for _ in range(100):
+        env.sim.set_ctrl(env.default_joint_pos.expand(3, -1))
+        env.sim.step()
+    z = env.sim.qpos[:, 2] - h
+    assert torch.allclose(z, z[2].expand(3), atol=0.02), z
+    assert float(env.sim.qpos[0, 2] - env.sim.qpos[2, 2]) == pytest.approx(0.2, abs=0.02)
+
+
+def test_box_curriculum_off_puts_every_world_on_the_full_box():
+    """What play.py and evaluate.py run (they switch the curriculum off): the 0.35 m box."""
+    cfg, _ = task_registry.get_cfgs("go2_box_jump")
+    cfg.env.num_envs, cfg.terrain.box_curriculum = 2, False
+    env = task_registry.get_env_class("go2_box_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+    assert torch.allclose(env.box_height, torch.full((2,), 0.35))
 
 
 def test_env_runs_on_warp_backend():

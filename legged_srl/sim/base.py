@@ -65,6 +65,11 @@ class Sim:
         if len(idx):
             self.write_field(name, idx, values[idx])
 
+    def move_static_geom_masked(self, geom, mask, pos):
+        """Put world-body geom `geom` (id) at world position pos (N, 3) in the masked worlds (the
+        box-height curriculum lowers the box into the floor)."""
+        raise NotImplementedError
+
     # --- shared --------------------------------------------------------------------------------
     def sensor(self, name):
         """(N, dim) view of one sensor's data."""

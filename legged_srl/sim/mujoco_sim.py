@@ -95,6 +95,15 @@ class MujocoSim(Sim):
         self._state[idx, self._qvel_sl] = qvel.detach().cpu().double().numpy()
         self._sync()
 
+    def move_static_geom_masked(self, geom, mask, pos):
+        # MuJoCo recomputes every geom's pose from geom_pos in each step's kinematics
+        idx = as_index(mask, self.num_envs, self.device).tolist()
+        p = pos.detach().cpu().double().numpy()
+        for i in idx:
+            self.models[i].geom_pos[geom] = p[i]
+        self._forward_rows(idx)
+        self._sync()
+
     def write_field(self, name, env_ids, values):
         idx = as_index(env_ids, self.num_envs, self.device).tolist()
         vals = values.detach().cpu().double().numpy()

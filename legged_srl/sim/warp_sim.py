@@ -162,6 +162,12 @@ class WarpSim(Sim):
         values = values.to(t.dtype).reshape(t.shape)
         t.copy_(torch.where(mask.view((-1,) + (1,) * (t.dim() - 1)), values, t))
 
+    def move_static_geom_masked(self, geom, mask, pos):
+        # MuJoCo Warp computes a world-body geom's pose once (make_data) and never again, so the
+        # per-world position is written into the data itself; a device-side select, capturable
+        xpos = wp.to_torch(self.d.geom_xpos)
+        xpos[:, geom].copy_(torch.where(mask[:, None], pos.to(xpos.dtype), xpos[:, geom]))
+
     def set_qvel(self, env_ids, qvel):
         idx = as_index(env_ids, self.num_envs, self.device)
         self._qvel[idx] = qvel.to(self._qvel.dtype)

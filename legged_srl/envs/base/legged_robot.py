@@ -26,7 +26,7 @@ from ...sim.factory import make_sim
 from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
 from ...slip.feedforward import make_feedforward
 from ...slip.fsm import STATES
-from ...utils.metrics import JumpTracker, feet_down, ground_height, touched_down
+from ...utils.metrics import JumpTracker, feet_down, ground_height, on_box, touched_down
 from ...utils.xp import Arrays
 
 
@@ -98,7 +98,7 @@ class LeggedRobot(VecEnv):
         # episode statistics summed on the device over the resets of a rollout, read once per rollout
         keys = [f"/reward/{k}" for k in self._reward_names] + \
             ["/jump/per_episode", "/jump/apex", "/jump/flight_time", "/jump/distance", "/episode/fall_rate",
-             "episodes", "jumped"]
+             "episodes", "jumped"] + (["/terrain/box_height", "/terrain/on_box"] if cfg.terrain.box_front_x is not None else [])
         self._log_acc = {k: torch.zeros((), device=dev) for k in keys}
         self._state_ids = torch.as_tensor(STATES, device=dev)
         names = list(cfg.asset.joint_names)
@@ -114,6 +114,7 @@ class LeggedRobot(VecEnv):
         self._eager_steps = 0   # the step is captured after two eager ones (every buffer exists then)
         self.use_graph = bool(getattr(cfg.sim, "graph_step", True)) and self.device.type == "cuda" \
             and hasattr(self.sim, "in_capture")
+        self._init_box(cfg.terrain)
         self.reset_idx(torch.arange(n, device=dev))
         self.obs = self._compute_observations()
 
@@ -126,7 +127,51 @@ class LeggedRobot(VecEnv):
         return float(self.cfg.control.k_b_deg[keys[0]])
 
     def ground_height(self, x):
-        return ground_height(x, self.cfg.terrain)
+        """Terrain height under world x ((N,) or (N, k)): each world's own box height (curriculum)."""
+        if self.cfg.terrain.box_front_x is None:
+            return ground_height(x, self.cfg.terrain)
+        h = self.box_height.view((-1,) + (1,) * (x.dim() - 1))
+        return torch.where(x >= float(self.cfg.terrain.box_front_x), h.expand_as(x), torch.zeros_like(x))
+
+    def _init_box(self, terrain):
+        """Box-jump scene: the box's height per world. With terrain.box_curriculum each world starts
+        at level 0 (top flush with the floor) and moves one level up after an episode that ends
+        with every foot on the box, one down otherwise (legged_gym's terrain curriculum), over
+        terrain.box_levels heights from 0 to terrain.box_height."""
+        if terrain.box_front_x is None:
+            return
+        n = self.num_envs
+        self.box_geom = self.model.geom("box").id
+        self._box_xpos = torch.as_tensor(self.model.geom_pos[self.box_geom], dtype=torch.float32, device=self.device)
+        self._box_half = float(self.model.geom_size[self.box_geom, 2])
+        self.box_levels = int(terrain.box_levels) if terrain.box_curriculum else 1
+        if self.box_levels < 1:
+            raise ValueError(f"terrain.box_levels must be >= 1, got {terrain.box_levels}")
+        top = self.box_levels - 1
+        self.box_level = torch.full((n,), 0 if terrain.box_curriculum else top, dtype=torch.long, device=self.device)
+        self.box_height = torch.zeros(n, device=self.device)
+        self._set_box(torch.ones(n, dtype=torch.bool, device=self.device))
+
+    def _set_box(self, mask):
+        full = float(self.cfg.terrain.box_height)
+        h = full * self.box_level.float() / max(self.box_levels - 1, 1) if self.box_levels > 1 \
+            else torch.full_like(self.box_height, full)
+        self.box_height = torch.where(mask, h, self.box_height)
+        pos = self._box_xpos.repeat(self.num_envs, 1)
+        pos[:, 2] = self.box_height - self._box_half
+        self.sim.move_static_geom_masked(self.box_geom, mask, pos)
+
+    def _box_obs(self):
+        """The critic's view of the terrain: each world's box height (box-jump scene only)."""
+        return [self.box_height[:, None]] if self.cfg.terrain.box_front_x is not None else []
+
+    def _box_curriculum(self, mask):
+        """Move the finishing worlds' box one level up (every foot on it at a time-out) or down."""
+        up = self.time_out_buf & on_box(self.contact, self.feet_world[..., 0], self.cfg.terrain)
+        step = torch.where(up, 1, -1)
+        level = torch.clamp(self.box_level + step, 0, self.box_levels - 1)
+        self.box_level = torch.where(mask, level, self.box_level)
+        self._set_box(mask)
 
     @property
     def episode_length_buf(self):
@@ -296,6 +341,8 @@ class LeggedRobot(VecEnv):
         n = self.num_envs
         self.nan_resets += (self.nan_buf & mask).sum()
         self._log_episode(mask)
+        if self.cfg.terrain.box_front_x is not None and self.box_levels > 1 and hasattr(self, "base_pos"):
+            self._box_curriculum(mask)
         self.dr.sample(mask)
         qpos = self.default_qpos.repeat(n, 1)
         noise = (torch.rand(n, self.num_actions, generator=self.gen, device=self.device) * 2 - 1)
@@ -337,6 +384,9 @@ class LeggedRobot(VecEnv):
         for key in ("apex", "flight_time", "distance"):
             acc[f"/jump/{key}"] += (summary[key] * jumped).sum()
         acc["/episode/fall_rate"] += ((~self.time_out_buf).float() * m).sum()
+        if "/terrain/box_height" in acc:   # the box height the episode ran on, and whether it ended on it
+            acc["/terrain/box_height"] += (self.box_height * m).sum()
+            acc["/terrain/on_box"] += (on_box(self.contact, self.feet_world[..., 0], self.cfg.terrain).float() * m).sum()
         acc["episodes"] += m.sum()
         acc["jumped"] += jumped.sum()
 
@@ -413,7 +463,7 @@ class LeggedRobot(VecEnv):
         slip_err = torch.stack([self.com_pos[:, 0], self.com_pos[:, 2]], -1) - self.targets.com_pos - self.slip_offset
         state = (self.targets.state.long()[:, None] == self._state_ids).float()   # one-hot FSM state
         privileged = torch.cat([clean, self.base_pos[:, 2:3], slip_err, self.targets.com_vel, state,
-                                self.contact.float(), self.dr.privileged()], -1)
+                                self.contact.float(), self.dr.privileged()] + self._box_obs(), -1)
         # finite by construction (non-finite worlds were reset above); the guard keeps one missed
         # world from reaching the policy, so the runner needs no per-step NaN check
         policy, privileged = torch.nan_to_num(policy), torch.nan_to_num(privileged)

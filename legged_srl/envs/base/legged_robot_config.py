@@ -66,6 +66,8 @@ class LeggedRobotCfg(BaseConfig):
     class terrain:
         box_front_x = None              # box-jump scene: the box's front face (m); None: flat ground
         box_height = 0.0
+        box_curriculum = False          # box height per world from 0 up in box_levels steps (legged_gym-style)
+        box_levels = 8
 
     class rewards:
         # r = r_live + w1 r_ori + w2 r_vel + w3 r_syn + w4 r_pos (paper §3.4, eq. total reward)

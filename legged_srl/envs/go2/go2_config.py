@@ -78,6 +78,11 @@ class Go2BoxJumpCfg(Go2JumpCfg):
     class terrain(Go2JumpCfg.terrain):
         box_front_x = 0.25
         box_height = 0.35
+        # the default preset's runs stopped jumping in front of the full box (apex 0.005 m at
+        # iteration 468, one H100): start flush with the floor and raise the box as worlds land on it.
+        # Not enough on its own: a CPU run (64 envs, 1006 iterations) stood at level 0 too, before the
+        # box's front face, so the box reference itself (0.5 m, stiffer push) needs a curriculum.
+        box_curriculum = True
 
     class commands(Go2JumpCfg.commands):
         jump_distance = (0.5, 0.5)
