@@ -135,7 +135,10 @@ def main(argv=None):
 
     signal.signal(signal.SIGTERM, on_term)
     try:
-        runner.learn(train_cfg.runner.max_iterations, init_at_random_ep_len=not resume_path)
+        # random episode lengths at the start, resumed runs too (every world restarts then): with all
+        # worlds in step, time-outs come in one burst every 1000 steps and the mean episode length
+        # (rsl_rl: the last 100 finished episodes) saw-tooths with that period between the bursts
+        runner.learn(train_cfg.runner.max_iterations, init_at_random_ep_len=True)
     except KeyboardInterrupt:
         if log_dir:
             path = os.path.join(log_dir, f"model_{runner.current_learning_iteration}.pt")

@@ -161,10 +161,6 @@ class LeggedRobot(VecEnv):
         pos[:, 2] = self.box_height - self._box_half
         self.sim.move_static_geom_masked(self.box_geom, mask, pos)
 
-    def _box_obs(self):
-        """The critic's view of the terrain: each world's box height (box-jump scene only)."""
-        return [self.box_height[:, None]] if self.cfg.terrain.box_front_x is not None else []
-
     def _box_curriculum(self, mask):
         """Move the finishing worlds' box one level up (every foot on it at a time-out) or down."""
         up = self.time_out_buf & on_box(self.contact, self.feet_world[..., 0], self.cfg.terrain)
@@ -463,7 +459,7 @@ class LeggedRobot(VecEnv):
         slip_err = torch.stack([self.com_pos[:, 0], self.com_pos[:, 2]], -1) - self.targets.com_pos - self.slip_offset
         state = (self.targets.state.long()[:, None] == self._state_ids).float()   # one-hot FSM state
         privileged = torch.cat([clean, self.base_pos[:, 2:3], slip_err, self.targets.com_vel, state,
-                                self.contact.float(), self.dr.privileged()] + self._box_obs(), -1)
+                                self.contact.float(), self.dr.privileged()], -1)
         # finite by construction (non-finite worlds were reset above); the guard keeps one missed
         # world from reaching the policy, so the runner needs no per-step NaN check
         policy, privileged = torch.nan_to_num(policy), torch.nan_to_num(privileged)
