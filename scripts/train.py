@@ -134,6 +134,9 @@ def main(argv=None):
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, on_term)
+    # also when SIGINT came in ignored (a job started in the background of a script): Python then
+    # installs no handler of its own, and kill -INT would end nothing, checkpoint or not
+    signal.signal(signal.SIGINT, on_term)
     try:
         # random episode lengths at the start, resumed runs too (every world restarts then): with all
         # worlds in step, time-outs come in one burst every 1000 steps and the mean episode length

@@ -36,11 +36,19 @@ def test_train_two_iterations_then_resume(task):
     assert os.path.isfile(os.path.join(runs(exp)[-1], "model_2.pt"))
 
 
-def test_interrupt_writes_checkpoint():
-    exp = "test_interrupt"
+def _ignore_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+@pytest.mark.parametrize("inherited", ["default", "ignored"])
+def test_interrupt_writes_checkpoint(inherited):
+    """SIGINT ends training with a checkpoint, also in a process that started with SIGINT ignored
+    (what a shell does to a job it starts in the background of a script)."""
+    exp = f"test_interrupt_{inherited}"
     p = subprocess.Popen([sys.executable, TRAIN, "--task", "go2_jump", "--num_envs", "8", "--max_iterations", "500",
                           "--device", "cpu", "--experiment_name", exp],
-                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT,
+                         preexec_fn=_ignore_sigint if inherited == "ignored" else None)
     t0 = time.time()
     for line in p.stdout:
         if "Learning iteration 3/" in line:
