@@ -120,20 +120,52 @@ def test_disabled_reward_is_off():
 
 
 def test_box_task_reference_lands_on_the_box():
-    """go2_box_jump: the SLIP reference's first landing is at the box height, and the robot
-    model has the box in its scene."""
+    """go2_box_jump in the env: the SLIP reference stands on the floor, then touches down on the
+    box top (its landing height is the terrain one command ahead), and the robot model has the box
+    in its scene."""
+    from legged_srl.slip.fsm import FLIGHT, LANDING
+
     cfg, _ = task_registry.get_cfgs("go2_box_jump")
     cfg.env.num_envs, cfg.domain_rand.enabled, cfg.terrain.box_curriculum = 2, False, False
     env = task_registry.get_env_class("go2_box_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
     assert env.model.geom("box").size[2] * 2 == pytest.approx(0.35)
-    heights = []
+    gen, before = env.ff.gen, []
     for _ in range(300):
         env.step(torch.zeros(2, env.num_actions))
-        heights.append(float(env.ff.gen.p_f[0, 1]))
-        if int(env.ff.gen.jumps[0]) >= 1:
+        if int(gen.state[0]) == LANDING:
             break
-    assert max(heights) == pytest.approx(0.35, abs=1e-6)
-    assert env.ff.gen.p_f[0, 1] == pytest.approx(0.35, abs=1e-6)
+        if int(gen.state[0]) != FLIGHT:   # in flight the reference foot swings with the mass
+            before.append(float(gen.p_f[0, 1]))
+    assert int(gen.state[0]) == LANDING
+    assert before and max(abs(h) for h in before) < 1e-6
+    assert float(gen.p_f[0, 1]) == pytest.approx(0.35, abs=1e-6)
+    assert float(gen.p_f[0, 0]) > cfg.terrain.box_front_x
+
+
+def test_box_reference_carries_all_four_feet_onto_the_box():
+    """go2_box_jump's SLIP alone, landing at the box height: at touch-down the CoM is high enough
+    for extended legs and far enough ahead that the rear feet (hip x + the default pose's foot
+    offset behind it) come down past the box's front face, not into it."""
+    from legged_srl.slip.fsm import FLIGHT, LANDING, SlipFSM
+
+    cfg, _ = task_registry.get_cfgs("go2_box_jump")
+    t = cfg.terrain
+    gen = SlipFSM(cfg.slip, 1, cfg.commands.jump_distance, backend="numpy")
+    gen.reset(None, foot_x=0.0, ground_height=0.0)
+    flew = False
+    for _ in range(300):
+        gen.landing_height[:] = t.box_height
+        gen.step(cfg.control.control_dt)
+        flew |= int(gen.state[0]) == FLIGHT
+        if int(gen.state[0]) == LANDING:
+            break
+    assert flew and int(gen.state[0]) == LANDING
+    com_x, com_z = float(gen.p_m[0, 0]), float(gen.p_m[0, 1])
+    rear_hip_x = min(h[0] for h in cfg.ik.hip_pos)
+    foot_behind_hip = 0.213 * (math.sin(0.8) + math.sin(0.8 - 1.5))   # thigh 0.8, calf -1.5 rad
+    rear_foot_x = com_x + rear_hip_x - foot_behind_hip
+    assert rear_foot_x > t.box_front_x + 0.022 + 0.03, (com_x, rear_foot_x)   # foot radius + 3 cm
+    assert com_z >= t.box_height + cfg.slip.stand_height - 0.02
 
 
 @pytest.mark.parametrize("backend", ["mujoco", "warp"])

@@ -80,16 +80,20 @@ class Go2BoxJumpCfg(Go2JumpCfg):
         box_height = 0.35
         # the default preset's runs stopped jumping in front of the full box (apex 0.005 m at
         # iteration 468, one H100): start flush with the floor and raise the box as worlds land on it.
-        # Not enough on its own: a CPU run (64 envs, 1006 iterations) stood at level 0 too, before the
-        # box's front face, so the box reference itself (0.5 m, stiffer push) needs a curriculum.
+        # Not enough on its own: a CPU run (64 envs, 1006 iterations, the previous 0.5 m reference)
+        # stood at level 0 too, before the box's front face.
         box_curriculum = True
 
     class commands(Go2JumpCfg.commands):
-        jump_distance = (0.5, 0.5)
+        # the flat-ground distance of this SLIP whose flight, cut short by the box, still carries
+        # the CoM 0.545 m forward before touch-down: the rear feet (0.21 m behind it) land on the box
+        jump_distance = (0.8, 0.8)
 
     class slip(Go2JumpCfg.slip):
-        # a harder push: the CoM must rise past box height + stand height before the feet come down
-        stiffness = [2500.0, 2800.0, 3700.0, 0.0, 2500.0, 2500.0]
+        # a harder push: the CoM rises past box height + stand height (apex 0.74 m, take-off v_z
+        # 2.75 m/s) and comes down on extended legs. The previous 3700 N/m with 0.5 m peaked at
+        # 0.56 m and touched down at CoM x = 0.26 m, the rear feet short of the box's front face.
+        stiffness = [2500.0, 2800.0, 5500.0, 0.0, 2500.0, 2500.0]
 
 
 class Go2JumpCfgPPO(LeggedRobotCfgPPO):
