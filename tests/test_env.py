@@ -166,6 +166,20 @@ def test_box_reference_carries_all_four_feet_onto_the_box():
     rear_foot_x = com_x + rear_hip_x - foot_behind_hip
     assert rear_foot_x > t.box_front_x + 0.022 + 0.03, (com_x, rear_foot_x)   # foot radius + 3 cm
     assert com_z >= t.box_height + cfg.slip.stand_height - 0.02
+    # and the jumps along its top for the rest of the episode stay on it (the terrain the env and
+    # the reference assume is the box from its front face on)
+    from legged_srl.sim.model import load_model
+    from legged_srl.utils.metrics import ground_height
+
+    m = load_model(cfg)
+    box = m.geom("box")
+    back = float(box.pos[0] + box.size[0])
+    front_feet = max(h[0] for h in cfg.ik.hip_pos) + 0.05
+    for _ in range(int(cfg.env.episode_length_s / cfg.control.control_dt)):
+        gen.landing_height = ground_height(gen.p_f[:, 0] + gen.command, t)
+        gen.step(cfg.control.control_dt)
+    assert float(box.pos[0] - box.size[0]) == pytest.approx(t.box_front_x)
+    assert int(gen.jumps[0]) >= 5 and float(gen.p_m[0, 0]) + front_feet + float(gen.command[0]) < back
 
 
 @pytest.mark.parametrize("backend", ["mujoco", "warp"])
