@@ -17,7 +17,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from legged_srl.utils.cli import ArgumentParser  # noqa: E402
+from legged_srl.utils.cli import ArgumentParser, apply_overrides  # noqa: E402
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
 
 
@@ -119,6 +119,8 @@ def main(argv=None):
     p.add_argument("--breakdown", action="store_true",
                    help="also time each part of a PPO iteration (act, env step, store, returns, update)")
     p.add_argument("--json", help="write the results to this file")
+    p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a task or PPO config value, as in train.py (e.g. sim.njmax=48)")
     args = p.parse_args(argv)
     import torch
 
@@ -143,6 +145,7 @@ def main(argv=None):
             for n in sizes:
                 env_cfg, train_cfg = task_registry.get_cfgs(task)
                 env_cfg.env.num_envs = n
+                apply_overrides(env_cfg, train_cfg, args.cfg, p)
                 env = task_registry.get_env_class(task)(env_cfg, sim_backend=sim, sim_device=device)
                 row = {"task": task, "sim": sim, "num_envs": n,
                        "physics_steps_per_s": physics_rate(env, args.seconds),

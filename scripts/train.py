@@ -17,7 +17,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from legged_srl import LOGS_DIR  # noqa: E402
-from legged_srl.utils.cli import ArgumentParser, add_legged_gym_args, positive  # noqa: E402
+from legged_srl.utils.cli import ArgumentParser, add_legged_gym_args, apply_overrides, positive  # noqa: E402
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
 
 
@@ -86,12 +86,7 @@ def main(argv=None):
         env_cfg.rewards.disabled = list(env_cfg.rewards.disabled) + [name]
     if args.no_domain_rand:
         env_cfg.domain_rand.enabled = False
-    for item in args.cfg:
-        try:
-            section = item.split(".", 1)[0]
-            override(train_cfg if hasattr(train_cfg, section) and not hasattr(env_cfg, section) else env_cfg, item)
-        except ValueError as e:
-            parser.error(str(e))
+    apply_overrides(env_cfg, train_cfg, args.cfg, parser)
     torch.manual_seed(train_cfg.seed + rank)
 
     log_root = os.path.join(LOGS_DIR, train_cfg.runner.experiment_name)
@@ -149,24 +144,6 @@ def main(argv=None):
             print(f"\ninterrupted: checkpoint written to {path}")
         return 130
     return 0
-
-
-def override(cfg, item):
-    """Apply one SECTION.KEY=VALUE to a task config (the key must exist)."""
-    import yaml
-
-    if "=" not in item or "." not in item.split("=", 1)[0]:
-        raise ValueError(f"--cfg {item!r}: expected SECTION.KEY=VALUE")
-    path, text = item.split("=", 1)
-    *sections, key = path.split(".")
-    obj = cfg
-    for sec in sections:
-        if not hasattr(obj, sec):
-            raise ValueError(f"--cfg {item!r}: no config section {sec!r}")
-        obj = getattr(obj, sec)
-    if not hasattr(obj, key):
-        raise ValueError(f"--cfg {item!r}: {'.'.join(sections)} has no key {key!r}")
-    setattr(obj, key, yaml.safe_load(text))
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ def test_benchmark_measures_both_cpu_backends_and_the_ppo_breakdown(tmp_path):
     out = tmp_path / "bench.json"
     r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "benchmark.py"), "--task", "go2_jump",
                         "--num_envs", "4", "--sim", "mujoco", "warp", "--device", "cpu", "--seconds", "0.05",
-                        "--ppo_iterations", "1", "--breakdown", "--json", str(out)],
+                        "--ppo_iterations", "1", "--breakdown", "--json", str(out), "--cfg", "sim.nconmax=16"],
                        capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]
     data = json.loads(out.read_text())
@@ -32,3 +32,11 @@ def test_benchmark_measures_both_cpu_backends_and_the_ppo_breakdown(tmp_path):
         learn_ms = 1e3 * steps * row["num_envs"] / row["ppo_env_steps_per_s"]
         assert 0.25 * learn_ms < sum(parts.values()) < 4 * learn_ms
     assert "ms per PPO iteration" in r.stdout
+
+
+def test_benchmark_bad_cfg_is_a_one_line_error():
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "benchmark.py"), "--task", "go2_jump",
+                        "--num_envs", "4", "--sim", "mujoco", "--device", "cpu", "--cfg", "sim.no_such_key=1"],
+                       capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 2
+    assert "sim has no key 'no_such_key'" in r.stderr and "Traceback" not in r.stderr

@@ -223,6 +223,18 @@ def test_box_curriculum_off_puts_every_world_on_the_full_box():
     assert torch.allclose(env.box_height, torch.full((2,), 0.35))
 
 
+@pytest.mark.parametrize("backend", ["warp", "mujoco"])
+def test_sim_buffer_sizes_from_the_config(backend):
+    """sim.nconmax / sim.njmax size MuJoCo Warp's per-world buffers; native MuJoCo sizes its own."""
+    cfg, _ = task_registry.get_cfgs("go2_jump")
+    cfg.env.num_envs, cfg.sim.nconmax, cfg.sim.njmax = 2, 12, 60
+    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend=backend, sim_device="cpu")
+    if backend == "warp":
+        assert (env.sim.nconmax, env.sim.njmax) == (12, 60)
+    env.step(torch.zeros(2, env.num_actions))
+    assert torch.isfinite(env.sim.qpos).all()
+
+
 def test_env_runs_on_warp_backend():
     """The GPU code path (WarpSim) through the whole env, on Warp's CPU device."""
     cfg, _ = task_registry.get_cfgs("go2_jump")

@@ -39,3 +39,32 @@ def positive(kind=int):
             raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
         return v
     return check
+
+
+def override(cfg, item):
+    """Apply one SECTION.KEY=VALUE (--cfg) to a task config (the key must exist)."""
+    import yaml
+
+    if "=" not in item or "." not in item.split("=", 1)[0]:
+        raise ValueError(f"--cfg {item!r}: expected SECTION.KEY=VALUE")
+    path, text = item.split("=", 1)
+    *sections, key = path.split(".")
+    obj = cfg
+    for sec in sections:
+        if not hasattr(obj, sec):
+            raise ValueError(f"--cfg {item!r}: no config section {sec!r}")
+        obj = getattr(obj, sec)
+    if not hasattr(obj, key):
+        raise ValueError(f"--cfg {item!r}: {'.'.join(sections)} has no key {key!r}")
+    setattr(obj, key, yaml.safe_load(text))
+
+
+def apply_overrides(env_cfg, train_cfg, items, parser):
+    """--cfg items onto the task (or, for a section only the PPO config has, the PPO) config;
+    a bad one is the parser's one-line error."""
+    for item in items:
+        try:
+            section = item.split(".", 1)[0]
+            override(train_cfg if hasattr(train_cfg, section) and not hasattr(env_cfg, section) else env_cfg, item)
+        except ValueError as e:
+            parser.error(str(e))

@@ -22,7 +22,7 @@ from tensordict import TensorDict
 from ... import obs as obs_decl
 from ...sim import default_qpos, load_model
 from ...sim.domain_rand import DomainRandomizer
-from ...sim.factory import make_sim
+from ...sim.factory import make_sim, resolve_backend
 from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
 from ...slip.feedforward import make_feedforward
 from ...slip.fsm import STATES
@@ -39,7 +39,11 @@ class LeggedRobot(VecEnv):
             raise ValueError(f"control.control_dt {control_dt} must be a multiple of sim.dt {cfg.sim.dt}")
         self.dt = control_dt
         self.model = load_model(cfg)
-        self.sim = make_sim(self.model, cfg.env.num_envs, self.decimation, sim_backend, sim_device)
+        sizes = {k: getattr(cfg.sim, k, None) for k in ("nconmax", "njmax")}
+        sizes = {k: int(v) for k, v in sizes.items() if v is not None}
+        if sizes and resolve_backend(sim_backend, sim_device)[0] != "warp":
+            sizes = {}   # buffer sizes are MuJoCo Warp's; native MuJoCo sizes its own
+        self.sim = make_sim(self.model, cfg.env.num_envs, self.decimation, sim_backend, sim_device, **sizes)
         self.device = self.sim.device
         self.num_envs = self.sim.num_envs
         self.num_actions = self.model.nu

@@ -116,6 +116,10 @@ class LeggedRobotCfg(BaseConfig):
         dt = 0.005                      # physics step (s); decimation = control_dt / dt
         backend = "auto"                # auto | warp | mujoco
         graph_step = True               # GPU (MuJoCo Warp): capture the whole env step in one CUDA graph
+        # MuJoCo Warp's contact and constraint buffers per world (None: sized from the model,
+        # legged_srl/sim/warp_sim.py); an overflow is reported in the log (/sim/overflow)
+        nconmax = None
+        njmax = None
 
 
 class LeggedRobotCfgPPO(BaseConfig):
