@@ -215,12 +215,37 @@ def test_box_curriculum_moves_the_box_and_what_stands_on_it(backend):
     assert float(env.sim.qpos[0, 2] - env.sim.qpos[2, 2]) == pytest.approx(0.2, abs=0.02)
 
 
+def test_box_curriculum_raises_the_reference_with_the_box():
+    """go2_box_jump's levels also step the reference from go2_jump's SLIP (push 2900 N/m, 0.3 m) to
+    the box SLIP; a world takes its level's SLIP at its reset, the others keep theirs."""
+    env = make_env("go2_box_jump", n=2)
+    k_rows, leans, dists = env._ref_levels
+    cfg = env.cfg
+    assert float(k_rows[0, 2]) == pytest.approx(cfg.terrain.start_push_stiffness)
+    assert k_rows[-1].tolist() == pytest.approx(list(cfg.slip.stiffness))
+    assert float(dists[0]) == pytest.approx(cfg.terrain.start_distance, abs=0.01)
+    assert float(dists[-1]) == pytest.approx(cfg.commands.jump_distance[1], abs=0.01)
+    assert (torch.diff(dists) > 0).all() and (torch.diff(k_rows[:, 2]) > 0).all()
+    gen = env.ff.gen
+    assert torch.equal(gen.k_env, k_rows[[0, 0]]) and torch.allclose(gen.command, dists[[0, 0]])
+    env.box_level[:] = torch.tensor([5, 0])
+    env.time_out_buf = torch.tensor([True, True])
+    env.contact = torch.ones(2, 4, dtype=torch.bool)
+    env.feet_world = torch.zeros(2, 4, 3)
+    env.feet_world[:, :, 0] = cfg.terrain.box_front_x + 0.1
+    env._reset(torch.tensor([True, False]))
+    assert env.box_level.tolist() == [6, 0]
+    assert torch.equal(gen.k_env, k_rows[[6, 0]])
+    assert torch.allclose(gen.fixed_lean, leans[[6, 0]]) and float(gen.command[0]) == pytest.approx(float(dists[6]))
+
+
 def test_box_curriculum_off_puts_every_world_on_the_full_box():
     """What play.py and evaluate.py run (they switch the curriculum off): the 0.35 m box."""
     cfg, _ = task_registry.get_cfgs("go2_box_jump")
     cfg.env.num_envs, cfg.terrain.box_curriculum = 2, False
     env = task_registry.get_env_class("go2_box_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
     assert torch.allclose(env.box_height, torch.full((2,), 0.35))
+    assert env._ref_levels is None and env.ff.gen.k_env is None and env.ff.gen.fixed_lean is None
 
 
 @pytest.mark.parametrize("backend", ["warp", "mujoco"])

@@ -185,3 +185,25 @@ def test_feedforward_check_reports_the_push(capsys):
     assert m, out[-500:]
     impulse_x, needed_x, impulse_z = (float(v) for v in m.groups())
     assert needed_x > 0 and impulse_z > 0   # the SLIP pushes forward; the ground carried the push
+
+
+@pytest.mark.parametrize("backend", ["numpy", "torch"])
+def test_per_env_stiffness_rows(robot_cfg, backend):
+    """k_env (a curriculum's stiffness per env): rows equal to the config reproduce it exactly; a
+    row with another push stiffness moves that env as an FSM configured with it does."""
+    stiff = list(robot_cfg.slip.stiffness)
+    softer = stiff.copy()
+    softer[2] = 0.8 * stiff[2]
+    leans = [0.01, 0.01]
+    base = SlipFSM(robot_cfg.slip, 2, backend=backend, fixed_lean=leans)
+    rows = SlipFSM(robot_cfg.slip, 2, backend=backend, fixed_lean=leans)
+    rows.k_env = rows.arr.asarray(np.array([stiff, softer]))
+    soft = SlipFSM(dict(params(robot_cfg), stiffness=softer), 2, backend=backend, fixed_lean=leans)
+    for _ in range(300):
+        for f in (base, rows, soft):
+            f.step(0.01)
+    p = lambda f: np.asarray(f.p_m, dtype=np.float64)  # noqa: E731
+    assert int(base.jumps[0]) >= 1
+    np.testing.assert_allclose(p(rows)[0], p(base)[0], atol=1e-6)
+    np.testing.assert_allclose(p(rows)[1], p(soft)[1], atol=1e-6)
+    assert abs(p(rows)[1] - p(base)[1]).max() > 1e-3

@@ -105,6 +105,7 @@ class SlipFSM:
         self.r0 = self.arr.asarray([0.0, self.h0])
         self._alloc()
         self.fixed_lean = None if fixed_lean is None else self.arr.asarray(fixed_lean)
+        self.k_env = None   # (N, 6) stiffness per env and state (a training curriculum's); None: slip.stiffness
         if self.fixed_lean is not None:
             calibration = ([0.0, 1.0], [0.0, 1.0], [0.0, 0.0])  # unused: leans are given
         elif calibration is None:
@@ -192,7 +193,10 @@ class SlipFSM:
         p_m = self.p_m if p_m is None else p_m
         v_m = self.v_m if v_m is None else v_m
         p_f = self.p_f if p_f is None else p_f
-        k = self.arr.asarray(self.k)[state + 1]
+        if self.k_env is None:
+            k = self.arr.asarray(self.k)[state + 1]
+        else:   # each env's own row, picked by its state (no gather: numpy and torch alike)
+            k = (self.k_env * (state[:, None] == self.arr.asarray(STATES))).sum(-1)
         c = self.arr.asarray(self.c)[state + 1]
         leg = p_m - p_f
         length = xp.sqrt((leg * leg).sum(-1)).clip(1e-6, None)

@@ -154,7 +154,39 @@ class LeggedRobot(VecEnv):
         top = self.box_levels - 1
         self.box_level = torch.full((n,), 0 if terrain.box_curriculum else top, dtype=torch.long, device=self.device)
         self.box_height = torch.zeros(n, device=self.device)
+        self._ref_levels = self._reference_levels(terrain) if self.box_levels > 1 and \
+            terrain.start_push_stiffness is not None and hasattr(self.ff.gen, "k_env") else None
         self._set_box(torch.ones(n, dtype=torch.bool, device=self.device))
+
+    def _reference_levels(self, terrain):
+        """The SLIP of each curriculum level: push stiffness and lean interpolated from the start
+        (terrain.start_push_stiffness, the lean of terrain.start_distance on that SLIP) to the task's
+        SLIP and top command; each level's command is its SLIP's simulated flat-ground distance, so
+        the landing-height lookup one command ahead stays right. (stiffness rows, leans, distances)."""
+        from ...slip.fsm import ACCEL, SlipFSM
+
+        gen, top = self.ff.gen, self.box_levels - 1
+        k_top = np.asarray(gen.k, dtype=np.float64)
+        k_start = k_top.copy()
+        k_start[ACCEL + 1] = float(terrain.start_push_stiffness)
+        lean_s, dist_s, _ = SlipFSM.calibrate(dict(gen.params, stiffness=list(k_start)))
+        lean0 = float(np.interp(float(terrain.start_distance), dist_s, lean_s))
+        lean1 = float(np.interp(gen.distance_range[1], gen.calib_distance, gen.calib_lean))
+        f = np.arange(self.box_levels) / top
+        k_rows = np.tile(k_start, (self.box_levels, 1))
+        k_rows[:, ACCEL + 1] = k_start[ACCEL + 1] + f * (k_top[ACCEL + 1] - k_start[ACCEL + 1])
+        leans = lean0 + f * (lean1 - lean0)
+        sim = SlipFSM(gen.params, self.box_levels, backend="numpy", fixed_lean=leans)
+        sim.k_env = k_rows
+        for _ in range(600):
+            sim.step(self.dt)
+            if (sim.jumps >= 1).all():
+                break
+        if not (sim.jumps >= 1).all():
+            raise ValueError("terrain.start_push_stiffness / start_distance: a curriculum level's SLIP never "
+                             "completes a jump")
+        t = lambda x: torch.as_tensor(x, dtype=torch.float32, device=self.device)  # noqa: E731
+        return t(k_rows), t(leans), t(sim.last_distance)
 
     def _set_box(self, mask):
         full = float(self.cfg.terrain.box_height)
@@ -164,6 +196,18 @@ class LeggedRobot(VecEnv):
         pos = self._box_xpos.repeat(self.num_envs, 1)
         pos[:, 2] = self.box_height - self._box_half
         self.sim.move_static_geom_masked(self.box_geom, mask, pos)
+        if self._ref_levels is not None:   # each world's reference at its level, from its next reset on
+            gen, (k_rows, leans, dists) = self.ff.gen, self._ref_levels
+            lv = self.box_level
+            if gen.k_env is None:
+                gen.k_env, gen.fixed_lean = k_rows[lv], leans[lv]
+                d = dists[lv]
+                gen.distance_range = (d, d)   # one tensor (lo = hi), updated in place below
+            else:
+                gen.k_env = torch.where(mask[:, None], k_rows[lv], gen.k_env)
+                gen.fixed_lean = torch.where(mask, leans[lv], gen.fixed_lean)
+                d = gen.distance_range[0]   # in place: a captured step keeps reading this memory
+                d.copy_(torch.where(mask, dists[lv], d))
 
     def _box_curriculum(self, mask):
         """Move the finishing worlds' box one level up (every foot on it at a time-out) or down."""

@@ -68,6 +68,10 @@ class LeggedRobotCfg(BaseConfig):
         box_height = 0.0
         box_curriculum = False          # box height per world from 0 up in box_levels steps (legged_gym-style)
         box_levels = 8
+        # with the box curriculum, the reference too: level 0 jumps with this push stiffness
+        # (slip.stiffness of state 1) and distance, the top level is the task's own SLIP; None: off
+        start_push_stiffness = None
+        start_distance = None
 
     class rewards:
         # r = r_live + w1 r_ori + w2 r_vel + w3 r_syn + w4 r_pos (paper §3.4, eq. total reward)

@@ -83,6 +83,10 @@ class Go2BoxJumpCfg(Go2JumpCfg):
         # Not enough on its own: a CPU run (64 envs, 1006 iterations, the previous 0.5 m reference)
         # stood at level 0 too, before the box's front face.
         box_curriculum = True
+        # and the reference with it: go2_jump's SLIP (push 2900 N/m, 0.3 m) at level 0, the box SLIP
+        # below at the top
+        start_push_stiffness = 2900.0
+        start_distance = 0.3
 
     class commands(Go2JumpCfg.commands):
         # the flat-ground distance of this SLIP whose flight, cut short by the box, still carries
