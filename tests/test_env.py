@@ -10,12 +10,15 @@ from legged_srl.utils.task_registry import task_registry
 TASKS = ["x02_jump", "go2_jump"]
 
 
-def make_env(task, n=4, dr=False, backend="mujoco", device="cpu", graph_step=True, **over):
+def make_env(task, n=4, dr=False, backend="mujoco", device="cpu", graph_step=True, terrain=None, **over):
+    """A small env; terrain: {key: value} onto cfg.terrain, over: onto cfg.control."""
     cfg, _ = task_registry.get_cfgs(task)
     cfg.env.num_envs = n
     cfg.domain_rand.enabled = dr
     cfg.init_state.joint_noise = 0.0
     cfg.sim.graph_step = graph_step
+    for k, v in (terrain or {}).items():
+        setattr(cfg.terrain, k, v)
     for k, v in over.items():
         setattr(cfg.control, k, v)
     return task_registry.get_env_class(task)(cfg, sim_backend=backend, sim_device=device)
@@ -125,9 +128,8 @@ def test_box_task_reference_lands_on_the_box():
     in its scene."""
     from legged_srl.slip.fsm import FLIGHT, LANDING
 
-    cfg, _ = task_registry.get_cfgs("go2_box_jump")
-    cfg.env.num_envs, cfg.domain_rand.enabled, cfg.terrain.box_curriculum = 2, False, False
-    env = task_registry.get_env_class("go2_box_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+    env = make_env("go2_box_jump", n=2, terrain={"box_curriculum": False})
+    cfg = env.cfg
     assert env.model.geom("box").size[2] * 2 == pytest.approx(0.35)
     gen, before = env.ff.gen, []
     for _ in range(300):
@@ -196,7 +198,7 @@ def test_box_curriculum_moves_the_box_and_what_stands_on_it(backend):
     env.contact = torch.ones(3, 4, dtype=torch.bool)
     env.feet_world = torch.zeros(3, 4, 3)
     env.feet_world[:, :, 0] = torch.tensor([front + 0.1, front - 0.5, front + 0.1])[:, None]
-    env._box_curriculum(torch.ones(3, dtype=torch.bool))
+    env._reset(torch.ones(3, dtype=torch.bool))
     assert env.box_level.tolist() == [4, 2, 0]
     h = 0.35 * torch.tensor([4, 2, 0]) / 7
     assert torch.allclose(env.box_height, h)
@@ -241,9 +243,7 @@ def test_box_curriculum_raises_the_reference_with_the_box():
 
 def test_box_curriculum_off_puts_every_world_on_the_full_box():
     """What play.py and evaluate.py run (they switch the curriculum off): the 0.35 m box."""
-    cfg, _ = task_registry.get_cfgs("go2_box_jump")
-    cfg.env.num_envs, cfg.terrain.box_curriculum = 2, False
-    env = task_registry.get_env_class("go2_box_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+    env = make_env("go2_box_jump", n=2, terrain={"box_curriculum": False})
     assert torch.allclose(env.box_height, torch.full((2,), 0.35))
     assert env._ref_levels is None and env.ff.gen.k_env is None and env.ff.gen.fixed_lean is None
 

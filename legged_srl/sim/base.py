@@ -66,8 +66,8 @@ class Sim:
             self.write_field(name, idx, values[idx])
 
     def move_static_geom_masked(self, geom, mask, pos):
-        """Put world-body geom `geom` (id) at world position pos (N, 3) in the masked worlds (the
-        box-height curriculum lowers the box into the floor)."""
+        """Put world-body geom `geom` (id) at world position pos (N, 3) in the masked worlds, from
+        the next step or reset on (the box-height curriculum lowers the box into the floor)."""
         raise NotImplementedError
 
     # --- shared --------------------------------------------------------------------------------

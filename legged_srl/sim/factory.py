@@ -18,12 +18,14 @@ def resolve_backend(backend, device):
     return backend, device
 
 
-def make_sim(model, num_envs, decimation, backend="auto", device=None, **kw):
+def make_sim(model, num_envs, decimation, backend="auto", device=None, nconmax=None, njmax=None, **kw):
+    """nconmax / njmax: MuJoCo Warp's contact and constraint buffers per world (None: sized from the
+    model); native MuJoCo sizes its own and ignores them."""
     backend, device = resolve_backend(backend, device)
     if backend == "warp":
         from .warp_sim import WarpSim
 
-        return WarpSim(model, num_envs, decimation, device=device, **kw)
+        return WarpSim(model, num_envs, decimation, device=device, nconmax=nconmax, njmax=njmax, **kw)
     from .mujoco_sim import MujocoSim
 
     return MujocoSim(model, num_envs, decimation, **kw)

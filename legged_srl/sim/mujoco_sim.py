@@ -97,12 +97,9 @@ class MujocoSim(Sim):
 
     def move_static_geom_masked(self, geom, mask, pos):
         # MuJoCo recomputes every geom's pose from geom_pos in each step's kinematics
-        idx = as_index(mask, self.num_envs, self.device).tolist()
         p = pos.detach().cpu().double().numpy()
-        for i in idx:
+        for i in as_index(mask, self.num_envs, self.device).tolist():
             self.models[i].geom_pos[geom] = p[i]
-        self._forward_rows(idx)
-        self._sync()
 
     def write_field(self, name, env_ids, values):
         idx = as_index(env_ids, self.num_envs, self.device).tolist()

@@ -45,6 +45,7 @@ class WarpSim(Sim):
         self._qvel = wp.to_torch(self.d.qvel)
         self._ctrl = wp.to_torch(self.d.ctrl)
         self._sens = wp.to_torch(self.d.sensordata)
+        self._geom_xpos = wp.to_torch(self.d.geom_xpos)
         self._nacon = wp.to_torch(self.d.nacon)
         self._ncollision = wp.to_torch(self.d.ncollision)
         self._nefc = wp.to_torch(self.d.nefc)
@@ -165,8 +166,8 @@ class WarpSim(Sim):
     def move_static_geom_masked(self, geom, mask, pos):
         # MuJoCo Warp computes a world-body geom's pose once (make_data) and never again, so the
         # per-world position is written into the data itself; a device-side select, capturable
-        xpos = wp.to_torch(self.d.geom_xpos)
-        xpos[:, geom].copy_(torch.where(mask[:, None], pos.to(xpos.dtype), xpos[:, geom]))
+        xpos = self._geom_xpos[:, geom]
+        xpos.copy_(torch.where(mask[:, None], pos.to(xpos.dtype), xpos))
 
     def set_qvel(self, env_ids, qvel):
         idx = as_index(env_ids, self.num_envs, self.device)

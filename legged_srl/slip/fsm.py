@@ -290,24 +290,31 @@ class SlipFSM:
 
     # ---------------------------------------------------------------- calibration
     @classmethod
-    def calibrate(cls, params, backend="numpy", control_dt=0.01, horizon_s=6.0):
-        """Simulate one jump per lean on a grid [0, lean_max]; return (lean, distance, cycle_time).
-
-        The returned table is sorted and strictly increasing in distance (leans past the model's
-        peak reach are cut), so it inverts by interpolation."""
-        n = int(params["calibration_points"])
-        leans = np.linspace(0.0, float(params["lean_max"]), n)
+    def one_jump(cls, params, leans, k_env=None, control_dt=0.01, horizon_s=6.0):
+        """Simulate one jump (numpy) per lean, each env with its k_env row if given; return
+        (distance, cycle_time) per lean, or ValueError if some never completes a jump."""
+        n = len(leans)
         fsm = cls(params, n, backend="numpy", fixed_lean=leans)
+        fsm.k_env = None if k_env is None else np.asarray(k_env, dtype=np.float64)
         t, done_t = 0.0, np.full(n, np.nan)
         while t < horizon_s and np.isnan(done_t).any():
             fsm.step(control_dt)
             t += control_dt
             done_t[(fsm.jumps >= 1) & np.isnan(done_t)] = t
         if np.isnan(done_t).any():
-            bad = leans[np.isnan(done_t)]
+            bad = np.asarray(leans)[np.isnan(done_t)]
             raise ValueError(f"slip: no complete jump within {horizon_s} s for leans {np.round(bad[:3], 3)} m; "
                              f"check slip.stiffness/damping/settle_* (the FSM never returned to state -1)")
-        dist = fsm.last_distance
+        return fsm.last_distance.copy(), done_t
+
+    @classmethod
+    def calibrate(cls, params, backend="numpy", control_dt=0.01, horizon_s=6.0):
+        """Simulate one jump per lean on a grid [0, lean_max]; return (lean, distance, cycle_time).
+
+        The returned table is sorted and strictly increasing in distance (leans past the model's
+        peak reach are cut), so it inverts by interpolation."""
+        leans = np.linspace(0.0, float(params["lean_max"]), int(params["calibration_points"]))
+        dist, done_t = cls.one_jump(params, leans, control_dt=control_dt, horizon_s=horizon_s)
         keep = np.concatenate([[True], np.diff(dist) > 1e-6])
         keep &= np.cumprod(keep).astype(bool)  # the increasing head of the curve
         return leans[keep], dist[keep], done_t[keep]

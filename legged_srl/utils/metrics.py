@@ -20,15 +20,17 @@ def feet_down(feet_z, rest_height, ground=0.0):
     return feet_z - rest_height - ground < CONTACT_HEIGHT_M
 
 
-def ground_height(x, terrain):
-    """Ground height (m) under world x for a task's ``terrain`` config: flat 0, or the box's height
-    from its front face on (the box-jump scene)."""
+def ground_height(x, terrain, box_height=None):
+    """Ground height (m) under world x ((N,) or (N, k)) for a task's ``terrain`` config: flat 0, or
+    the box's height from its front face on (the box-jump scene); box_height: (N,) per world (the
+    training curriculum's), else terrain.box_height."""
     from .xp import namespace
 
     xp = namespace(x)
     if terrain.box_front_x is None:
         return 0 * x
-    return xp.where(x >= float(terrain.box_front_x), 0 * x + float(terrain.box_height), 0 * x)
+    h = float(terrain.box_height) if box_height is None else box_height.reshape((-1,) + (1,) * (x.ndim - 1))
+    return xp.where(x >= float(terrain.box_front_x), 0 * x + h, 0 * x)
 
 
 def on_box(down, feet_x, terrain):

@@ -22,7 +22,7 @@ from tensordict import TensorDict
 from ... import obs as obs_decl
 from ...sim import default_qpos, load_model
 from ...sim.domain_rand import DomainRandomizer
-from ...sim.factory import make_sim, resolve_backend
+from ...sim.factory import make_sim
 from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
 from ...slip.feedforward import make_feedforward
 from ...slip.fsm import STATES
@@ -39,11 +39,8 @@ class LeggedRobot(VecEnv):
             raise ValueError(f"control.control_dt {control_dt} must be a multiple of sim.dt {cfg.sim.dt}")
         self.dt = control_dt
         self.model = load_model(cfg)
-        sizes = {k: getattr(cfg.sim, k, None) for k in ("nconmax", "njmax")}
-        sizes = {k: int(v) for k, v in sizes.items() if v is not None}
-        if sizes and resolve_backend(sim_backend, sim_device)[0] != "warp":
-            sizes = {}   # buffer sizes are MuJoCo Warp's; native MuJoCo sizes its own
-        self.sim = make_sim(self.model, cfg.env.num_envs, self.decimation, sim_backend, sim_device, **sizes)
+        self.sim = make_sim(self.model, cfg.env.num_envs, self.decimation, sim_backend, sim_device,
+                            nconmax=cfg.sim.nconmax, njmax=cfg.sim.njmax)
         self.device = self.sim.device
         self.num_envs = self.sim.num_envs
         self.num_actions = self.model.nu
@@ -132,10 +129,7 @@ class LeggedRobot(VecEnv):
 
     def ground_height(self, x):
         """Terrain height under world x ((N,) or (N, k)): each world's own box height (curriculum)."""
-        if self.cfg.terrain.box_front_x is None:
-            return ground_height(x, self.cfg.terrain)
-        h = self.box_height.view((-1,) + (1,) * (x.dim() - 1))
-        return torch.where(x >= float(self.cfg.terrain.box_front_x), h.expand_as(x), torch.zeros_like(x))
+        return ground_height(x, self.cfg.terrain, getattr(self, "box_height", None))
 
     def _init_box(self, terrain):
         """Box-jump scene: the box's height per world. With terrain.box_curriculum each world starts
@@ -153,6 +147,9 @@ class LeggedRobot(VecEnv):
             raise ValueError(f"terrain.box_levels must be >= 1, got {terrain.box_levels}")
         top = self.box_levels - 1
         self.box_level = torch.full((n,), 0 if terrain.box_curriculum else top, dtype=torch.long, device=self.device)
+        full = float(terrain.box_height)
+        self._box_heights = torch.linspace(0.0, full, self.box_levels, device=self.device) if top else \
+            torch.full((1,), full, device=self.device)
         self.box_height = torch.zeros(n, device=self.device)
         self._ref_levels = self._reference_levels(terrain) if self.box_levels > 1 and \
             terrain.start_push_stiffness is not None and hasattr(self.ff.gen, "k_env") else None
@@ -176,23 +173,12 @@ class LeggedRobot(VecEnv):
         k_rows = np.tile(k_start, (self.box_levels, 1))
         k_rows[:, ACCEL + 1] = k_start[ACCEL + 1] + f * (k_top[ACCEL + 1] - k_start[ACCEL + 1])
         leans = lean0 + f * (lean1 - lean0)
-        sim = SlipFSM(gen.params, self.box_levels, backend="numpy", fixed_lean=leans)
-        sim.k_env = k_rows
-        for _ in range(600):
-            sim.step(self.dt)
-            if (sim.jumps >= 1).all():
-                break
-        if not (sim.jumps >= 1).all():
-            raise ValueError("terrain.start_push_stiffness / start_distance: a curriculum level's SLIP never "
-                             "completes a jump")
+        dists, _ = SlipFSM.one_jump(gen.params, leans, k_env=k_rows, control_dt=self.dt)
         t = lambda x: torch.as_tensor(x, dtype=torch.float32, device=self.device)  # noqa: E731
-        return t(k_rows), t(leans), t(sim.last_distance)
+        return t(k_rows), t(leans), t(dists)
 
     def _set_box(self, mask):
-        full = float(self.cfg.terrain.box_height)
-        h = full * self.box_level.float() / max(self.box_levels - 1, 1) if self.box_levels > 1 \
-            else torch.full_like(self.box_height, full)
-        self.box_height = torch.where(mask, h, self.box_height)
+        self.box_height = torch.where(mask, self._box_heights[self.box_level], self.box_height)
         pos = self._box_xpos.repeat(self.num_envs, 1)
         pos[:, 2] = self.box_height - self._box_half
         self.sim.move_static_geom_masked(self.box_geom, mask, pos)
@@ -209,9 +195,9 @@ class LeggedRobot(VecEnv):
                 d = gen.distance_range[0]   # in place: a captured step keeps reading this memory
                 d.copy_(torch.where(mask, dists[lv], d))
 
-    def _box_curriculum(self, mask):
+    def _box_curriculum(self, mask, ended_on_box):
         """Move the finishing worlds' box one level up (every foot on it at a time-out) or down."""
-        up = self.time_out_buf & on_box(self.contact, self.feet_world[..., 0], self.cfg.terrain)
+        up = self.time_out_buf & ended_on_box
         step = torch.where(up, 1, -1)
         level = torch.clamp(self.box_level + step, 0, self.box_levels - 1)
         self.box_level = torch.where(mask, level, self.box_level)
@@ -384,9 +370,11 @@ class LeggedRobot(VecEnv):
             return
         n = self.num_envs
         self.nan_resets += (self.nan_buf & mask).sum()
-        self._log_episode(mask)
-        if self.cfg.terrain.box_front_x is not None and self.box_levels > 1 and hasattr(self, "base_pos"):
-            self._box_curriculum(mask)
+        ended_on_box = on_box(self.contact, self.feet_world[..., 0], self.cfg.terrain) \
+            if hasattr(self, "base_pos") else None   # None also on flat ground
+        self._log_episode(mask, ended_on_box)
+        if ended_on_box is not None and self.box_levels > 1:
+            self._box_curriculum(mask, ended_on_box)
         self.dr.sample(mask)
         qpos = self.default_qpos.repeat(n, 1)
         noise = (torch.rand(n, self.num_actions, generator=self.gen, device=self.device) * 2 - 1)
@@ -414,7 +402,7 @@ class LeggedRobot(VecEnv):
             self.dr.nom[name].copy_(self.sim.nominal(name))   # in place: a captured step reads these
         self.reset_idx(torch.arange(self.num_envs, device=self.device))
 
-    def _log_episode(self, mask):
+    def _log_episode(self, mask, ended_on_box=None):
         """Add the finishing episodes (mask) to the rollout's statistics, on the device."""
         if not hasattr(self, "base_pos"):
             return
@@ -430,7 +418,7 @@ class LeggedRobot(VecEnv):
         acc["/episode/fall_rate"] += ((~self.time_out_buf).float() * m).sum()
         if "/terrain/box_height" in acc:   # the box height the episode ran on, and whether it ended on it
             acc["/terrain/box_height"] += (self.box_height * m).sum()
-            acc["/terrain/on_box"] += (on_box(self.contact, self.feet_world[..., 0], self.cfg.terrain).float() * m).sum()
+            acc["/terrain/on_box"] += (ended_on_box.float() * m).sum()
         acc["episodes"] += m.sum()
         acc["jumped"] += jumped.sum()
 
