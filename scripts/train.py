@@ -126,6 +126,10 @@ def main(argv=None):
           f"obs {env.n_obs}, actions {env.num_actions}, set-up {time.time() - t0:.1f} s, logs {log_dir}")
 
     def on_term(signum, frame):
+        # one interrupt is enough: a second Ctrl-C (or the SIGINT a wrapper like `timeout` relays)
+        # must not cut the checkpoint below short
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, on_term)
@@ -139,9 +143,10 @@ def main(argv=None):
         runner.learn(train_cfg.runner.max_iterations, init_at_random_ep_len=True)
     except KeyboardInterrupt:
         if log_dir:
+            print("\ninterrupted: writing a checkpoint ...", flush=True)
             path = os.path.join(log_dir, f"model_{runner.current_learning_iteration}.pt")
             runner.save(path)
-            print(f"\ninterrupted: checkpoint written to {path}")
+            print(f"interrupted: checkpoint written to {path}")
         return 130
     return 0
 

@@ -40,10 +40,13 @@ def _ignore_sigint():
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-@pytest.mark.parametrize("inherited", ["default", "ignored"])
+@pytest.mark.parametrize("inherited", ["default", "ignored", "twice"])
 def test_interrupt_writes_checkpoint(inherited):
-    """SIGINT ends training with a checkpoint, also in a process that started with SIGINT ignored
-    (what a shell does to a job it starts in the background of a script)."""
+    """SIGINT ends training with a checkpoint that loads, also in a process that started with SIGINT
+    ignored (what a shell does to a job it starts in the background of a script), and also when a
+    second SIGINT follows at once (Ctrl-C pressed twice, or relayed by a wrapper such as timeout)."""
+    import torch
+
     exp = f"test_interrupt_{inherited}"
     p = subprocess.Popen([sys.executable, TRAIN, "--task", "go2_jump", "--num_envs", "8", "--max_iterations", "500",
                           "--device", "cpu", "--experiment_name", exp],
@@ -55,10 +58,18 @@ def test_interrupt_writes_checkpoint(inherited):
             break
         assert time.time() - t0 < 120
     p.send_signal(signal.SIGINT)
+    if inherited == "twice":
+        for line in p.stdout:
+            if "writing a checkpoint" in line:
+                break
+        p.send_signal(signal.SIGINT)
     out = p.communicate(timeout=60)[0]
-    assert p.returncode == 130
-    assert "interrupted: checkpoint written" in out
-    assert glob.glob(os.path.join(runs(exp)[-1], "model_*.pt"))
+    assert p.returncode == 130, out[-2000:]
+    assert "interrupted: checkpoint written" in out and "Traceback" not in out, out[-2000:]
+    models = glob.glob(os.path.join(runs(exp)[-1], "model_*.pt"))
+    assert models and not glob.glob(os.path.join(runs(exp)[-1], "*.tmp"))
+    last = max(models, key=lambda f: int(f.rsplit("_", 1)[1][:-3]))
+    assert "actor_state_dict" in torch.load(last, map_location="cpu", weights_only=False)
 
 
 @pytest.mark.parametrize("args,msg", [

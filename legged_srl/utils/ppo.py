@@ -120,7 +120,11 @@ class SrlRunner(OnPolicyRunner):
     def save(self, path, infos=None):
         infos = dict(infos or {})
         infos["common_step_counter"] = int(self.env.common_step_counter)
-        super().save(path, infos)
+        # written next to the target and renamed: a save cut short (a kill, a full disk) never
+        # leaves a truncated model_*.pt for --resume to pick up
+        tmp = path + ".tmp"
+        super().save(tmp, infos)
+        os.replace(tmp, path)
 
     def load_checkpoint(self, path):
         """Load a checkpoint and continue after its iteration; a bad file raises ValueError in one line."""
