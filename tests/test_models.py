@@ -55,7 +55,9 @@ def test_box_scene_has_box():
 def test_sensors_present(robot_cfg):
     m = load_model(robot_cfg)
     names = {m.sensor(i).name for i in range(m.nsensor)}
-    assert {"imu_quat", "imu_gyro", "imu_acc"} <= names
+    assert {"imu_quat", "imu_gyro", "imu_linvel", "com_pos", "com_vel"} <= names
+    # no acceleration-stage sensor: it would add mj_rnePostConstraint to every physics step
+    assert all(m.sensor_needstage[i] < int(mujoco.mjtStage.mjSTAGE_ACC) for i in range(m.nsensor))
     for s in robot_cfg.asset.foot_sites:
         assert m.site(s) is not None
 

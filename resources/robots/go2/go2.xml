@@ -139,10 +139,12 @@
     <position name="RR_calf" joint="RR_calf_joint" class="calf"/>
   </actuator>
 
+  <!-- what the observation, rewards and metrics read. No accelerometer: nothing reads it, and an
+       acceleration-stage sensor makes every physics step compute the body accelerations and
+       constraint forces on top (mj_rnePostConstraint) -->
   <sensor>
     <framequat name="imu_quat" objtype="site" objname="imu"/>
     <gyro name="imu_gyro" site="imu"/>
-    <accelerometer name="imu_acc" site="imu"/>
     <velocimeter name="imu_linvel" site="imu"/>
     <subtreecom name="com_pos" body="base"/>
     <subtreelinvel name="com_vel" body="base"/>
