@@ -6,7 +6,8 @@
     python scripts/play.py --task go2_jump --video                # + play/play.mp4 of world 0
 
 Writes policy.onnx (normalizer inside, metadata) and deploy.yaml to
-logs/<experiment>/<run>/exported/ (and to --bundle when given), prints the jump metrics, and writes
+logs/<experiment>/<run>/exported/ (and to --bundle when given), prints the jump metrics and the
+reward per SLIP state (each weighted term, the total before clipping, how often it is < 0), and writes
 the figures of world 0 (velocity vs target, body-position error, foot error; PNG) to
 logs/<experiment>/<run>/play/. --video renders world 0 to play.mp4 there with MuJoCo's offscreen
 renderer (EGL on a GPU machine, OSMesa on a CPU machine; MUJOCO_GL overrides).
@@ -57,7 +58,7 @@ def main(argv=None):
 
     from legged_srl.utils.export import export_bundle
     from legged_srl.utils.figures import trace_plots
-    from legged_srl.utils.metrics import env_recorder, record_env_step
+    from legged_srl.utils.metrics import RewardByState, env_recorder, record_env_step
     from legged_srl.utils.ppo import SrlRunner, device_of, check_checkpoint, find_checkpoint, rsl_rl_cfg
 
     try:
@@ -69,6 +70,7 @@ def main(argv=None):
         p.error(str(e))
     env_cfg.env.num_envs = args.num_envs or 16
     env_cfg.terrain.box_curriculum = False   # the task's full box, not a training level
+    env_cfg.rewards.late_stage_iteration = 0  # the reward table below: the weights a trained policy ends with
     if args.no_domain_rand:
         env_cfg.domain_rand.enabled = False
     env = task_registry.get_env_class(args.task)(env_cfg, sim_backend=args.sim, sim_device=device)
@@ -91,6 +93,7 @@ def main(argv=None):
         except VideoError as e:
             p.error(str(e))
     rec = env_recorder(env, n=1)
+    by_state = RewardByState(env.reward_weights)
     obs = env.get_observations()
     falls = 0
     with torch.inference_mode():
@@ -98,12 +101,14 @@ def main(argv=None):
             obs, _, dones, extras = env.step(policy(obs))
             falls += int((dones & ~extras["time_outs"]).sum())
             record_env_step(rec, env)
+            by_state.update(env.targets.state.cpu().numpy(), env.reward_terms.cpu().numpy())
             if video is not None and i % FRAME_EVERY == 0:
                 video.add(env.sim.qpos[0].cpu().numpy())
     s = env.jump.summary(torch.arange(env.num_envs, device=env.device))
     print(f"{args.task} ({path}): {env.num_envs} envs x {args.steps} steps, falls {falls}, "
           f"jumps/env {s['jumps'].mean():.1f}, apex {s['apex'].mean():.3f} m, flight {s['flight_time'].mean():.3f} s, "
           f"distance/jump {s['distance'].mean():.3f} m (command {tuple(env_cfg.commands.jump_distance)})")
+    print("reward per step by SLIP state (weighted terms, total before clipping):\n" + by_state.table())
     files = trace_plots(play_dir, {f"world 0 ({type(env.sim).__name__})": rec.trace}, args.task)
     if video is not None:
         files.append(video.save(os.path.join(play_dir, "play.mp4")))

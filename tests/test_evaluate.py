@@ -73,3 +73,19 @@ def test_box_landing_counts_only_robots_that_reach_the_top_and_stay_up():
         rec.update(quat, z3, z3, z2, z2, feet, feet, np.ones((n, 4), dtype=bool), np.zeros(n),
                    on_box=np.array(on_box))
     assert rec.results()["box_landed"].tolist() == [1.0, 0.0, 0.0]
+
+
+def test_reward_by_state_shares_means_and_clipped_steps():
+    """play.py's reward table: per SLIP state the share of steps, each term's mean, the total
+    before clipping and how often it was negative, on hand-made steps."""
+    import numpy as np
+
+    from legged_srl.utils.metrics import RewardByState
+
+    rs = RewardByState(["live", "velocity"])
+    rs.update(np.array([1, 1, 2, 2]), np.array([[1.0, -1.5], [1.0, -0.5], [1.0, -0.2], [1.0, -0.4]]))
+    rs.update(np.array([1, 2, 2, 2]), np.array([[1.0, -2.0], [1.0, 0.0], [1.0, -0.1], [1.0, -0.3]]))
+    rows = {line.split(" | ")[0].lstrip("| "): line for line in rs.table().splitlines()[2:]}
+    assert rows["1"] == "| 1 | 0.38 | +1.00 | -1.33 | -0.33 | 0.67 |"     # 3 of 8 steps, 2 of them < 0
+    assert rows["2"] == "| 2 | 0.62 | +1.00 | -0.20 | +0.80 | 0.00 |"
+    assert rows["all"] == "| all | 1.00 | +1.00 | -0.62 | +0.38 | 0.25 |"

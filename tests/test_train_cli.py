@@ -166,6 +166,9 @@ def test_play_exports_and_writes_figures_and_video(tmp_path):
     assert os.path.isfile(tmp_path / "bundle" / "policy.onnx") and os.path.isfile(tmp_path / "bundle" / "deploy.yaml")
     for name in ("velocity", "body_position_error", "foot_error", "body_height"):
         assert os.path.getsize(os.path.join(run_dir, "play", f"{name}.png")) > 1000
+    table = r.stdout[r.stdout.index("reward per step by SLIP state"):].splitlines()
+    assert table[1].startswith("| SLIP state | share of steps | live | orientation | velocity | sync | foot_pos |")
+    assert any(line.startswith("| all | 1.00 | +1.00 |") for line in table)   # the live reward, weight 1
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "osmesa")}
     r = subprocess.run(play + ["--video"], capture_output=True, text=True, timeout=300, cwd=ROOT, env=env)
     probe = ("import imageio_ffmpeg, mujoco; from legged_srl.utils.video import VideoRecorder; "

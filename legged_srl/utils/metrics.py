@@ -213,3 +213,35 @@ def record_env_step(rec, env):
     rec.update(c(env.base_quat), c(env.com_pos), c(env.com_vel), c(t.com_pos), c(t.com_vel), c(env.feet_base),
                c(env.ff.foot_targets(t)), c(env.contact), c(env.ff.gen.command), on_box=None if top is None else c(top))
 
+
+
+class RewardByState:
+    """The per-step reward per SLIP state (play.py): the share of steps in each state, each weighted
+    term's mean, the total before clipping and the share of steps whose total was negative, which
+    ``rewards.only_positive_rewards`` clips to 0 (on those steps a better tracking earns nothing)."""
+
+    def __init__(self, names):
+        self.names = list(names)
+        self.count, self.sums, self.negative = {}, {}, {}
+
+    def update(self, state, terms):
+        state, terms = np.asarray(state).astype(int), np.asarray(terms, dtype=np.float64)
+        total = terms.sum(-1)
+        for s in np.unique(state):
+            m = state == s
+            self.count[s] = self.count.get(s, 0) + int(m.sum())
+            self.sums[s] = self.sums.get(s, 0.0) + terms[m].sum(0)
+            self.negative[s] = self.negative.get(s, 0) + int((total[m] < 0).sum())
+
+    def table(self):
+        n = max(1, sum(self.count.values()))
+        lines = ["| SLIP state | share of steps | " + " | ".join(self.names) + " | total | total < 0 |",
+                 "|---" * (len(self.names) + 4) + "|"]
+        for s in sorted(self.count):
+            mean = self.sums[s] / self.count[s]
+            lines.append(f"| {s} | {self.count[s] / n:.2f} | " + " | ".join(f"{v:+.2f}" for v in mean)
+                         + f" | {mean.sum():+.2f} | {self.negative[s] / self.count[s]:.2f} |")
+        total = sum(self.sums.values()) / n
+        lines.append("| all | 1.00 | " + " | ".join(f"{v:+.2f}" for v in total)
+                     + f" | {total.sum():+.2f} | {sum(self.negative.values()) / n:.2f} |")
+        return "\n".join(lines)

@@ -438,11 +438,13 @@ class LeggedRobot(VecEnv):
 
     # ------------------------------------------------------------------ reward terms (paper §3.4)
     def _compute_reward(self):
-        total = torch.zeros(self.num_envs, device=self.device)
+        terms = []
         for i, name in enumerate(self._reward_names):
             r = torch.nan_to_num(getattr(self, f"_reward_{name}")(), nan=0.0, posinf=0.0, neginf=0.0) * self._w[i]
             self.episode_sums[name] += r
-            total += r
+            terms.append(r)
+        self.reward_terms = torch.stack(terms, -1)   # (N, terms) weighted, before the clipping (play.py reads it)
+        total = self.reward_terms.sum(-1)
         self.rew_buf = total.clamp_min(0.0) if self.cfg.rewards.only_positive_rewards else total
 
     def _reward_termination(self):
