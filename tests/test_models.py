@@ -56,6 +56,8 @@ def test_sensors_present(robot_cfg):
     m = load_model(robot_cfg)
     names = {m.sensor(i).name for i in range(m.nsensor)}
     assert {"imu_quat", "imu_gyro", "imu_linvel", "com_pos", "com_vel"} <= names
+    # no joint dry friction: a constraint row per joint in every world's solver (physics speed)
+    assert not m.dof_frictionloss.any()
     # no acceleration-stage sensor: it would add mj_rnePostConstraint to every physics step
     assert all(m.sensor_needstage[i] < int(mujoco.mjtStage.mjSTAGE_ACC) for i in range(m.nsensor))
     for s in robot_cfg.asset.foot_sites:

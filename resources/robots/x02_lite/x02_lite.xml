@@ -20,7 +20,10 @@
 
   <default>
     <default class="x02">
-      <joint damping="0.5" armature="0.02" frictionloss="0.1"/>
+      <!-- no joint dry friction (frictionloss): each joint's would add a constraint row to every
+           world's solver (with 0.1 N m: a quarter of the Go2's physics time on an H100), for a
+           torque below 0.3 % of the smallest limit (60 N m); viscous damping and armature stay -->
+      <joint damping="0.5" armature="0.02"/>
       <geom contype="0" conaffinity="1" condim="3" friction="1.0 0.02 0.01" rgba="0.75 0.75 0.8 1"/>
       <default class="visual">
         <geom contype="0" conaffinity="0" group="2" density="0"/>
