@@ -214,7 +214,6 @@ def record_env_step(rec, env):
                c(env.ff.foot_targets(t)), c(env.contact), c(env.ff.gen.command), on_box=None if top is None else c(top))
 
 
-
 class RewardByState:
     """The per-step reward per SLIP state (play.py): the share of steps in each state, each weighted
     term's mean, the total before clipping and the share of steps whose total was negative, which
