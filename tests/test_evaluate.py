@@ -45,10 +45,13 @@ def test_performance_table_trains_what_is_missing_then_reuses(tmp_path):
     assert (logs / "eval" / "go2_jump_sliponly_bundle" / "policy.onnx").is_file()
     for x in rows:
         assert all(0.0 <= s <= 1.0 for s in x["success"]) and len(x["success"]) == 1
+        assert len(x["jumps_per_episode"]) == 1 and x["jumps_per_episode"][0] >= 0.0
+        assert len(x["distance_per_jump"]) == 1
         assert x["paper_success"] > 0.6
         assert all(s is None or s > 0 for s in x["training_steps"])   # 2 iterations: "not reached"
     md = (out / "performance.md").read_text()
-    assert "| SRL |" in md and "| 0.998 |" in md and "no training" in md
+    assert "| SRL |" in md and "| 0.998 |" in md and "no training" in md and "distance per jump" in md
+    assert all(line.count("|") == 8 for line in md.splitlines())   # 7 columns in every row
     # a second call takes the existing runs instead of training again
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
     assert r.returncode == 0 and "training go2_jump" not in r.stdout and r.stdout.count("using ") == 4

@@ -4,7 +4,9 @@ Each method is a set of train.py flags. "Training steps" are env steps until the
 length stays above 950 (``curves.converged_iteration``) — reported per seed, mean and spread;
 "success" is the share of sim2sim trials (plain MuJoCo, DR on, 10 s) without a fall, of the last
 checkpoint. SLIP-only is the feedforward with k_b = 0 (a zero policy, no learning): our stand-in for
-the paper's SLIP-based MPC row, named as what it is.
+the paper's SLIP-based MPC row, named as what it is. Beside the paper's two columns the table gives
+the jumps per episode and the distance per jump of the same sim2sim trials: a policy that only stands
+survives as well as one that jumps.
 """
 import os
 import subprocess
@@ -117,14 +119,15 @@ def zero_policy_bundle(task, out, device="cpu"):
     return out
 
 
-def sim2sim_success(bundle, task, trials, seed):
+def sim2sim_summary(bundle, task, trials, seed):
+    """sim2sim's summary (success, jumps, jump_distance_achieved, ...) of ``trials`` DR episodes."""
     from .sim2sim import open_runtime, run_sim2sim, summarize
     from .task_registry import task_registry
 
     env_cfg, _ = task_registry.get_cfgs(task)
     runtime = open_runtime(bundle, env_cfg, trials, seed)
     metrics, _ = run_sim2sim(runtime, env_cfg, trials, 10.0, True, seed)
-    return summarize(metrics)["success"]
+    return summarize(metrics)
 
 
 def export_run(root, task, run_dir, device, checkpoint=-1):
@@ -156,27 +159,31 @@ def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, tr
     train_many(root, task, missing, max_iterations, num_envs, device, parallel, log)
     rows = []
     for label, key, flags, paper in METHODS:
-        steps, success, runs = [], [], []
+        steps, runs, summaries = [], [], []
         if flags is None:
             # beside the evaluations, not among the runs (where play.py would take it for the latest run)
             bundle = zero_policy_bundle(task, os.path.join(os.path.dirname(log_root), "eval", f"{task}_sliponly_bundle"))
-            success.append(sim2sim_success(bundle, task, trials, 0))
+            summaries.append(sim2sim_summary(bundle, task, trials, 0))
         else:
             for seed in method_seeds(key, seeds):
                 run = find_run(log_root, run_name(key, seed))
                 log(f"using {run}")
                 runs.append(run)
                 steps.append(training_steps(run))
-                success.append(sim2sim_success(export_run(root, task, run, device), task, trials, seed))
-        rows.append({"method": label, "key": key, "runs": runs, "training_steps": steps, "success": success,
+                summaries.append(sim2sim_summary(export_run(root, task, run, device), task, trials, seed))
+        rows.append({"method": label, "key": key, "runs": runs, "training_steps": steps,
+                     "success": [s["success"] for s in summaries],
+                     "jumps_per_episode": [s["jumps"] for s in summaries],
+                     "distance_per_jump": [s["jump_distance_achieved"] for s in summaries],
                      "paper_steps_M": paper[robot][0], "paper_success": paper[robot][1]})
     return rows, markdown(rows, robot, trials)
 
 
 def markdown(rows, robot, trials):
     fmt = lambda v, f: "n/a" if v is None else f.format(v)  # noqa: E731
-    lines = [f"| {robot}: method | training steps (M), ours | paper | success ({trials} sim2sim trials, DR), ours | paper |",
-             "|---|---|---|---|---|"]
+    lines = [f"| {robot}: method | training steps (M), ours | paper | success ({trials} sim2sim trials, DR), ours | paper "
+             "| jumps / episode, ours | distance per jump (m), ours |",
+             "|---|---|---|---|---|---|---|"]
     for r in rows:
         s_mean, s_spread = mean_spread([None if s is None else s / 1e6 for s in r["training_steps"]])
         c_mean, c_spread = mean_spread(r["success"])
@@ -190,5 +197,8 @@ def markdown(rows, robot, trials):
             steps = f"{s_mean:.1f} ± {s_spread / 2:.1f}" if n > 1 else f"{s_mean:.1f}"
             steps += f" ({reached}/{n} seeds)" if n > 1 else ""
         succ = f"{c_mean:.3f} ± {c_spread / 2:.3f}" if len(r["success"]) > 1 else fmt(c_mean, "{:.3f}")
-        lines.append(f"| {r['method']} | {steps} | {fmt(r['paper_steps_M'], '{:.1f}')} | {succ} | {r['paper_success']:.3f} |")
+        jumps = fmt(mean_spread(r["jumps_per_episode"])[0], "{:.1f}")
+        dist = fmt(mean_spread([d for d in r["distance_per_jump"] if np.isfinite(d)])[0], "{:+.2f}")
+        lines.append(f"| {r['method']} | {steps} | {fmt(r['paper_steps_M'], '{:.1f}')} | {succ} | {r['paper_success']:.3f} "
+                     f"| {jumps} | {dist} |")
     return "\n".join(lines)
