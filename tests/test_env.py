@@ -241,6 +241,32 @@ def test_box_curriculum_raises_the_reference_with_the_box():
     assert torch.allclose(gen.fixed_lean, leans[[6, 0]]) and float(gen.command[0]) == pytest.approx(float(dists[6]))
 
 
+def test_box_curriculum_levels_survive_a_checkpoint(tmp_path):
+    """--resume continues the box curriculum: the checkpoint keeps each world's level, and a run
+    resumed with more envs deals the saved levels out; a checkpoint without them (the go2_jump
+    warm start) leaves every world at level 0."""
+    from legged_srl.utils.ppo import SrlRunner, rsl_rl_cfg
+
+    _, train_cfg = task_registry.get_cfgs("go2_box_jump")
+    env = make_env("go2_box_jump", n=3)
+    env.box_level[:] = torch.tensor([5, 2, 7])
+    runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=None, device="cpu")
+    path = str(tmp_path / "model_0.pt")
+    runner.save(path)
+    env2 = make_env("go2_box_jump", n=4)
+    SrlRunner(env2, rsl_rl_cfg(train_cfg), log_dir=None, device="cpu").load_checkpoint(path)
+    assert env2.box_level.tolist() == [5, 2, 7, 5]
+    assert torch.allclose(env2.box_height, 0.35 * torch.tensor([5.0, 2, 7, 5]) / 7)
+    k_rows = env2._ref_levels[0]
+    assert torch.equal(env2.ff.gen.k_env, k_rows[[5, 2, 7, 5]])   # the reference of each level too
+    flat = make_env("go2_jump", n=2)
+    flat_path = str(tmp_path / "model_flat.pt")
+    SrlRunner(flat, rsl_rl_cfg(task_registry.get_cfgs("go2_jump")[1]), log_dir=None, device="cpu").save(flat_path)
+    env3 = make_env("go2_box_jump", n=2)
+    SrlRunner(env3, rsl_rl_cfg(train_cfg), log_dir=None, device="cpu").load_checkpoint(flat_path)
+    assert env3.box_level.tolist() == [0, 0]
+
+
 def test_box_curriculum_off_puts_every_world_on_the_full_box():
     """What play.py and evaluate.py run (they switch the curriculum off): the 0.35 m box."""
     env = make_env("go2_box_jump", n=2, terrain={"box_curriculum": False})

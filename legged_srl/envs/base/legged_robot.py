@@ -195,6 +195,25 @@ class LeggedRobot(VecEnv):
                 d = gen.distance_range[0]   # in place: a captured step keeps reading this memory
                 d.copy_(torch.where(mask, dists[lv], d))
 
+    def curriculum_state(self):
+        """What a checkpoint keeps of the training curriculum (each world's box level), so --resume
+        continues it instead of starting every world at level 0 again; {} without one."""
+        if getattr(self, "box_levels", 1) > 1:
+            return {"box_level": self.box_level.cpu(), "box_levels": self.box_levels}
+        return {}
+
+    def load_curriculum_state(self, state):
+        """Restore ``curriculum_state`` (a checkpoint's). With another number of envs the saved levels
+        are dealt out in turn; a state of another curriculum (or none) leaves the env as it is."""
+        saved = (state or {}).get("box_level")
+        if saved is None or getattr(self, "box_levels", 1) <= 1 or state.get("box_levels") != self.box_levels:
+            return False
+        saved = torch.as_tensor(saved, dtype=torch.long)
+        idx = torch.arange(self.num_envs) % len(saved)
+        self.box_level = saved[idx].clamp(0, self.box_levels - 1).to(self.device)
+        self._set_box(torch.ones(self.num_envs, dtype=torch.bool, device=self.device))
+        return True
+
     def _box_curriculum(self, mask, ended_on_box):
         """Move the finishing worlds' box one level up (every foot on it at a time-out) or down."""
         up = self.time_out_buf & ended_on_box
