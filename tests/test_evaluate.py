@@ -92,3 +92,28 @@ def test_reward_by_state_shares_means_and_clipped_steps():
     assert rows["1"] == "| 1 | 0.38 | +1.00 | -1.33 | -0.33 | 0.67 |"     # 3 of 8 steps, 2 of them < 0
     assert rows["2"] == "| 2 | 0.62 | +1.00 | -0.20 | +0.80 | 0.00 |"
     assert rows["all"] == "| all | 1.00 | +1.00 | -0.62 | +0.38 | 0.25 |"
+
+
+def test_training_steps_follow_a_run_through_its_resumes(tmp_path):
+    """A perf run trained in two --resume sittings: "training steps" come from the joined curve
+    (config.yaml's resumed_from, a path from another machine), not from the last sitting alone."""
+    import yaml
+    from torch.utils.tensorboard import SummaryWriter
+
+    from legged_srl.utils.curves import resume_chain
+    from legged_srl.utils.table import training_steps
+
+    first, second = tmp_path / "2026-01-01_00-00-00_perf_srl_s0", tmp_path / "2026-01-01_01-00-00_perf_srl_s0"
+    for d, lengths, src in ((first, [100, 600, 960], None),
+                            (second, [970, 940, 960, 990], f"/elsewhere/logs/go2_jump/{first.name}/model_2.pt")):
+        w = SummaryWriter(str(d))
+        start = 0 if src is None else 3
+        for i, v in enumerate(lengths):
+            w.add_scalar("Train/mean_episode_length", v, start + i)
+        w.close()
+        (d / "config.yaml").write_text(yaml.safe_dump({"env": {"env": {"num_envs": 10}},
+                                                       "train": {"num_steps_per_env": 2}, "resumed_from": src}))
+    assert resume_chain(str(second)) == [str(first), str(second)]
+    assert resume_chain(str(first)) == [str(first)]
+    assert training_steps(str(second)) == (5 + 1) * 20   # stays > 950 from iteration 5 (the dip at 4)
+    assert training_steps(str(first)) == (2 + 1) * 20

@@ -29,6 +29,30 @@ def read_run(dirs, tags=(EPISODE_LENGTH,), require=True):
     return out
 
 
+def resume_chain(run_dir):
+    """[first run, ..., run_dir]: the runs run_dir was resumed from (config.yaml's ``resumed_from``),
+    oldest first, as far as they are beside it; so a run trained in several --resume sittings reads
+    as one curve."""
+    import yaml
+
+    chain, seen = [run_dir], {os.path.realpath(run_dir)}
+    while True:
+        cfg_path = os.path.join(chain[0], "config.yaml")
+        if not os.path.isfile(cfg_path):
+            break
+        with open(cfg_path) as f:
+            source = (yaml.safe_load(f) or {}).get("resumed_from")
+        if not source:
+            break
+        # the checkpoint path may come from another machine: look for its run beside this one
+        prev = os.path.join(os.path.dirname(chain[0]), os.path.basename(os.path.dirname(source)))
+        if not os.path.isdir(prev) or os.path.realpath(prev) in seen:
+            break
+        seen.add(os.path.realpath(prev))
+        chain.insert(0, prev)
+    return chain
+
+
 def converged_iteration(iterations, lengths, threshold=CONVERGED_LENGTH):
     """The first iteration from which the mean episode length stays above threshold to the end of
     the log; None if it never does."""
