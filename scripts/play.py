@@ -22,16 +22,31 @@ from legged_srl.utils.cli import ArgumentParser, add_legged_gym_args  # noqa: E4
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
 
 
-def trained_gains(env, run_dir):
-    """Run (and export) with the PD gains the policy was trained with, recorded in the run's
-    config.yaml, even if the MJCF's gains have changed since."""
+def run_config(run_dir):
+    """The run's config.yaml ({} when it has none)."""
     import yaml
 
     path = os.path.join(run_dir, "config.yaml")
-    facts = None
-    if os.path.isfile(path):
-        with open(path) as f:
-            facts = (yaml.safe_load(f) or {}).get("model_facts")
+    if not os.path.isfile(path):
+        return {}
+    with open(path) as f:
+        return yaml.safe_load(f) or {}
+
+
+def trained_sim_dt(env_cfg, run_dir):
+    """Roll out (and export) at the physics step the policy was trained at (a run trained with
+    --cfg sim.dt=...), so the rollout is its training env and the bundle's sim_dt says so."""
+    dt = ((run_config(run_dir).get("env") or {}).get("sim") or {}).get("dt")
+    if dt is not None and float(dt) != float(env_cfg.sim.dt):
+        print(f"note: the run trained at sim.dt {float(dt)} s (task default {env_cfg.sim.dt} s); rolling out at {float(dt)} s")
+        env_cfg.sim.dt = float(dt)
+
+
+def trained_gains(env, run_dir):
+    """Run (and export) with the PD gains the policy was trained with, recorded in the run's
+    config.yaml, even if the MJCF's gains have changed since."""
+    path = os.path.join(run_dir, "config.yaml")
+    facts = run_config(run_dir).get("model_facts")
     if not facts:
         print(f"note: {path} records no PD gains; using the model's current ones")
         return
@@ -73,6 +88,7 @@ def main(argv=None):
     env_cfg.rewards.late_stage_iteration = 0  # the reward table below: the weights a trained policy ends with
     if args.no_domain_rand:
         env_cfg.domain_rand.enabled = False
+    trained_sim_dt(env_cfg, os.path.dirname(path))
     env = task_registry.get_env_class(args.task)(env_cfg, sim_backend=args.sim, sim_device=device)
     trained_gains(env, os.path.dirname(path))
     cfg = rsl_rl_cfg(train_cfg)

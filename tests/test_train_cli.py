@@ -185,3 +185,21 @@ def test_play_exports_and_writes_figures_and_video(tmp_path):
         assert abs(first - last).mean() > 0.5   # the robot moved
     else:
         assert r.returncode == 2 and "--video:" in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
+
+
+def test_play_runs_at_the_physics_step_the_run_trained_at(tmp_path):
+    """A run trained with --cfg sim.dt=0.0025 is rolled out and exported at 0.0025 s: the bundle's
+    sim_dt is the step the policy learned, not the task default."""
+    import yaml
+
+    exp = "test_play_dt"
+    r = run("--task", "go2_jump", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
+            "--cfg", "sim.dt=0.0025")
+    assert r.returncode == 0, r.stderr[-2000:]
+    play = [sys.executable, os.path.join(ROOT, "scripts", "play.py"), "--task", "go2_jump", "--experiment_name", exp,
+            "--num_envs", "2", "--steps", "5", "--device", "cpu", "--bundle", str(tmp_path / "bundle")]
+    r = subprocess.run(play, capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "trained at sim.dt 0.0025 s" in r.stdout
+    facts = yaml.safe_load((tmp_path / "bundle" / "deploy.yaml").read_text())
+    assert facts["sim_dt"] == 0.0025 and facts["control_dt"] == 0.01
