@@ -19,36 +19,26 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from legged_srl import LOGS_DIR  # noqa: E402
 from legged_srl.utils.cli import ArgumentParser, add_legged_gym_args  # noqa: E402
+from legged_srl.utils.curves import run_config  # noqa: E402
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
 
 
-def run_config(run_dir):
-    """The run's config.yaml ({} when it has none)."""
-    import yaml
-
-    path = os.path.join(run_dir, "config.yaml")
-    if not os.path.isfile(path):
-        return {}
-    with open(path) as f:
-        return yaml.safe_load(f) or {}
-
-
-def trained_sim_dt(env_cfg, run_dir):
+def trained_sim_dt(env_cfg, run_cfg):
     """Roll out (and export) at the physics step the policy was trained at (a run trained with
-    --cfg sim.dt=...), so the rollout is its training env and the bundle's sim_dt says so."""
-    dt = ((run_config(run_dir).get("env") or {}).get("sim") or {}).get("dt")
+    --cfg sim.dt=...; run_cfg: its config.yaml), so the rollout is its training env and the bundle's
+    sim_dt says so."""
+    dt = ((run_cfg.get("env") or {}).get("sim") or {}).get("dt")
     if dt is not None and float(dt) != float(env_cfg.sim.dt):
         print(f"note: the run trained at sim.dt {float(dt)} s (task default {env_cfg.sim.dt} s); rolling out at {float(dt)} s")
         env_cfg.sim.dt = float(dt)
 
 
-def trained_gains(env, run_dir):
+def trained_gains(env, run_dir, run_cfg):
     """Run (and export) with the PD gains the policy was trained with, recorded in the run's
-    config.yaml, even if the MJCF's gains have changed since."""
-    path = os.path.join(run_dir, "config.yaml")
-    facts = run_config(run_dir).get("model_facts")
+    config.yaml (run_cfg), even if the MJCF's gains have changed since."""
+    facts = run_cfg.get("model_facts")
     if not facts:
-        print(f"note: {path} records no PD gains; using the model's current ones")
+        print(f"note: {os.path.join(run_dir, 'config.yaml')} records no PD gains; using the model's current ones")
         return
     if facts["kp"] != env.model.actuator_gainprm[:, 0].tolist() or facts["kd"] != (-env.model.actuator_biasprm[:, 2]).tolist():
         print("note: the model's PD gains changed since training; rolling out and exporting with the trained ones")
@@ -88,9 +78,11 @@ def main(argv=None):
     env_cfg.rewards.late_stage_iteration = 0  # the reward table below: the weights a trained policy ends with
     if args.no_domain_rand:
         env_cfg.domain_rand.enabled = False
-    trained_sim_dt(env_cfg, os.path.dirname(path))
+    run_dir = os.path.dirname(path)
+    run_cfg = run_config(run_dir)
+    trained_sim_dt(env_cfg, run_cfg)
     env = task_registry.get_env_class(args.task)(env_cfg, sim_backend=args.sim, sim_device=device)
-    trained_gains(env, os.path.dirname(path))
+    trained_gains(env, run_dir, run_cfg)
     cfg = rsl_rl_cfg(train_cfg)
     env.num_steps_per_env = cfg["num_steps_per_env"]
     runner = SrlRunner(env, cfg, log_dir=None, device=device)
@@ -99,7 +91,7 @@ def main(argv=None):
     except ValueError as e:
         p.error(str(e))
     policy = runner.get_inference_policy(device)
-    play_dir = os.path.join(os.path.dirname(path), "play")
+    play_dir = os.path.join(run_dir, "play")
     video = None
     if args.video:
         from legged_srl.utils.video import FRAME_EVERY, VideoError, VideoRecorder
@@ -130,7 +122,7 @@ def main(argv=None):
         files.append(video.save(os.path.join(play_dir, "play.mp4")))
         video.close()
     print("wrote " + ", ".join(os.path.relpath(f) for f in files))
-    outs = [os.path.join(os.path.dirname(path), "exported")] + ([args.bundle] if args.bundle else [])
+    outs = [os.path.join(run_dir, "exported")] + ([args.bundle] if args.bundle else [])
     for out in outs:
         export_bundle(runner.alg.get_policy(), env, args.task, out)
         print(f"bundle written: {out}/policy.onnx, {out}/deploy.yaml")

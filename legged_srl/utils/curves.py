@@ -29,19 +29,24 @@ def read_run(dirs, tags=(EPISODE_LENGTH,), require=True):
     return out
 
 
+def run_config(run_dir):
+    """The run's config.yaml as train.py wrote it ({} when it has none)."""
+    import yaml
+
+    path = os.path.join(run_dir, "config.yaml")
+    if not os.path.isfile(path):
+        return {}
+    with open(path) as f:
+        return yaml.safe_load(f) or {}
+
+
 def resume_chain(run_dir):
     """[first run, ..., run_dir]: the runs run_dir was resumed from (config.yaml's ``resumed_from``),
     oldest first, as far as they are beside it; so a run trained in several --resume sittings reads
     as one curve."""
-    import yaml
-
     chain, seen = [run_dir], {os.path.realpath(run_dir)}
     while True:
-        cfg_path = os.path.join(chain[0], "config.yaml")
-        if not os.path.isfile(cfg_path):
-            break
-        with open(cfg_path) as f:
-            source = (yaml.safe_load(f) or {}).get("resumed_from")
+        source = run_config(chain[0]).get("resumed_from")
         if not source:
             break
         # the checkpoint path may come from another machine: look for its run beside this one

@@ -120,9 +120,7 @@ class SrlRunner(OnPolicyRunner):
     def save(self, path, infos=None):
         infos = dict(infos or {})
         infos["common_step_counter"] = int(self.env.common_step_counter)
-        curriculum = self.env.curriculum_state() if hasattr(self.env, "curriculum_state") else {}
-        if curriculum:
-            infos["curriculum"] = curriculum
+        infos["curriculum"] = self.env.curriculum_state()
         # written next to the target and renamed: a save cut short (a kill, a full disk) never
         # leaves a truncated model_*.pt for --resume to pick up
         tmp = path + ".tmp"
@@ -138,8 +136,7 @@ class SrlRunner(OnPolicyRunner):
         self.current_learning_iteration += 1
         if infos and "common_step_counter" in infos:
             self.env.common_step_counter = int(infos["common_step_counter"])
-        if infos and "curriculum" in infos and hasattr(self.env, "load_curriculum_state"):
-            self.env.load_curriculum_state(infos["curriculum"])
+        self.env.load_curriculum_state((infos or {}).get("curriculum"))
         return infos
 
 

@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from .curves import EPISODE_LENGTH, converged_iteration, read_run, resume_chain
+from .curves import EPISODE_LENGTH, converged_iteration, read_run, resume_chain, run_config
 
 ROBOT_TASKS = {"go2": "go2_jump", "x02": "x02_jump"}
 
@@ -89,10 +89,7 @@ def _run(cmd, what):
 def training_steps(run_dir):
     """Env steps until the mean episode length stays > 950 (None: not reached), from the run's log
     and those of the runs it was resumed from."""
-    import yaml
-
-    with open(os.path.join(run_dir, "config.yaml")) as f:
-        cfg = yaml.safe_load(f)
+    cfg = run_config(run_dir)
     per_iter = cfg["env"]["env"]["num_envs"] * cfg["train"]["num_steps_per_env"]
     it, length = read_run(resume_chain(run_dir), require=False)[EPISODE_LENGTH]
     first = converged_iteration(it, length)

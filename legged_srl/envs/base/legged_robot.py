@@ -207,12 +207,11 @@ class LeggedRobot(VecEnv):
         are dealt out in turn; a state of another curriculum (or none) leaves the env as it is."""
         saved = (state or {}).get("box_level")
         if saved is None or getattr(self, "box_levels", 1) <= 1 or state.get("box_levels") != self.box_levels:
-            return False
+            return
         saved = torch.as_tensor(saved, dtype=torch.long)
         idx = torch.arange(self.num_envs) % len(saved)
         self.box_level = saved[idx].clamp(0, self.box_levels - 1).to(self.device)
         self._set_box(torch.ones(self.num_envs, dtype=torch.bool, device=self.device))
-        return True
 
     def _box_curriculum(self, mask, ended_on_box):
         """Move the finishing worlds' box one level up (every foot on it at a time-out) or down."""
