@@ -103,6 +103,11 @@ class SlipFSM:
         self.distance_range = (lo, hi)
         self._rng = self.arr.generator(seed)
         self.r0 = self.arr.asarray([0.0, self.h0])
+        # constants of every step, made once
+        self._k_t, self._c_t = self.arr.asarray(self.k), self.arr.asarray(self.c)
+        self._states_t = self.arr.asarray(STATES)
+        self._weight = self.arr.asarray([0.0, self.m * self.g])
+        self._gvec = self.arr.asarray([0.0, -self.g])
         self._alloc()
         self.fixed_lean = None if fixed_lean is None else self.arr.asarray(fixed_lean)
         self.k_env = None   # (N, 6) stiffness per env and state (a training curriculum's); None: slip.stiffness
@@ -194,16 +199,16 @@ class SlipFSM:
         v_m = self.v_m if v_m is None else v_m
         p_f = self.p_f if p_f is None else p_f
         if self.k_env is None:
-            k = self.arr.asarray(self.k)[state + 1]
+            k = self._k_t[state + 1]
         else:   # each env's own row, picked by its state (no gather: numpy and torch alike)
-            k = (self.k_env * (state[:, None] == self.arr.asarray(STATES))).sum(-1)
-        c = self.arr.asarray(self.c)[state + 1]
+            k = (self.k_env * (state[:, None] == self._states_t)).sum(-1)
+        c = self._c_t[state + 1]
         leg = p_m - p_f
         length = xp.sqrt((leg * leg).sum(-1)).clip(1e-6, None)
         n = leg / length[:, None]
         radial = (-k * (length - self.rest_len))[:, None] * n
         hold = -k[:, None] * (leg - self.r_target)
-        hold = hold + self.arr.asarray([0.0, self.m * self.g])   # the ground carries the weight
+        hold = hold + self._weight   # the ground carries the weight
         vector = ((state == INIT) | (state == RECOVERY))[:, None]
         spring = xp.where(vector, hold, radial)
         f = spring - c[:, None] * v_m
@@ -215,9 +220,8 @@ class SlipFSM:
         ``touchdown`` (set before the call, cleared after it) re-synchronizes the reference to the
         robot: an env whose robot has landed leaves flight for landing now, whatever its own clock."""
         h = dt / int(self.params["substeps"])
-        gvec = self.arr.asarray([0.0, -self.g])
         for _ in range(int(self.params["substeps"])):
-            a = self.force() / self.m + gvec
+            a = self.force() / self.m + self._gvec
             self.v_m = self.v_m + h * a
             self.p_m = self.p_m + h * self.v_m
             self.t_state = self.t_state + h
