@@ -129,6 +129,22 @@ def test_heavier_base_sinks_more(robot_cfg):
     assert sim.qpos[1, 2] < sim.qpos[0, 2] - 0.002
 
 
+def test_com_offset_moves_the_robot_on_both_backends(robot_cfg):
+    """A forward CoM offset of the base changes how the standing robot settles, the same on both
+    backends (native MuJoCo would ignore body_ipos of a base compiled with its CoM at its origin)."""
+    m = load_model(robot_cfg)
+    out = []
+    for sim in (MujocoSim(m, 2, DEC), WarpSim(m, 2, DEC, device="cpu")):
+        dr = make_dr(robot_cfg, sim)
+        dr.com_offset[:] = torch.tensor([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]])
+        dr._write(torch.ones(2, dtype=torch.bool))
+        stand(robot_cfg, sim, 0.5)
+        out.append(sim.qpos[:, :7].clone())
+    native, warp = out
+    assert (native[1] - native[0]).abs().max() > 1e-3, "the CoM offset did nothing"
+    assert (native - warp).abs().max() < 0.01
+
+
 def test_higher_friction_slides_less(robot_cfg):
     """A sideways shove on the standing robot: its feet slide further on low friction."""
     m = load_model(robot_cfg)

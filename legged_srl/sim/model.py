@@ -24,6 +24,11 @@ def load_model(cfg, scene=None):
         j = model.actuator_trnid[i, 0]
         if model.joint(j).name != names[i] and model.joint(j).name != names[i] + "_joint":
             raise ValueError(f"{path}: actuator {names[i]} drives joint {model.joint(j).name}")
+    # The base's CoM is randomized at run time (body_ipos; domain_rand.com_offset_m). Native MuJoCo
+    # skips body_ipos for a body compiled with its CoM at the body origin (body_sameframe, the X02
+    # pelvis), MuJoCo Warp never does: the base's inertial frame is computed in full on both.
+    base = model.body(cfg.asset.base_body).id
+    model.body_sameframe[base] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
     return model
 
 
