@@ -12,7 +12,8 @@ the paper's (legged_srl/utils/table.py).
 
 A trial is one 10 s episode; it succeeds if the robot never exceeds 30 deg pitch or roll. Jumps are
 counted per episode (flights with every foot off the ground). The training backend runs the bundle's
-ONNX policy in the training env (its noisy observation, auto-reset off for the trial); sim2sim runs it
+ONNX policy in the training env at the physics step it trained at (the bundle's sim_dt; its noisy
+observation, auto-reset off for the trial); sim2sim runs it
 through the deploy runtime in plain MuJoCo at 1 kHz.
 """
 import datetime
@@ -32,6 +33,17 @@ PAPER = {"x02": {"success": 0.985, "peak_velocity": 2.011, "jump_height": 0.127,
          "go2": {"success": 0.998}}
 
 
+def train_backend_cfg(task, meta, trials, domain_rand):
+    """The training env of a bundle's trials: its task at the physics step the policy trained at
+    (the bundle's sim_dt), ``trials`` worlds, on the task's full box."""
+    cfg, _ = task_registry.get_cfgs(task)
+    cfg.env.num_envs = trials
+    cfg.domain_rand.enabled = domain_rand
+    cfg.terrain.box_curriculum = False
+    cfg.sim.dt = float(meta.get("sim_dt", cfg.sim.dt))
+    return cfg
+
+
 def train_backend_trials(task, bundle, meta, trials, domain_rand, sim, device, seed):
     import numpy as np
     import onnxruntime as ort
@@ -39,10 +51,7 @@ def train_backend_trials(task, bundle, meta, trials, domain_rand, sim, device, s
 
     from legged_srl.utils.metrics import env_recorder, record_env_step
 
-    cfg, _ = task_registry.get_cfgs(task)
-    cfg.env.num_envs = trials
-    cfg.domain_rand.enabled = domain_rand
-    cfg.terrain.box_curriculum = False   # trials on the task's full box
+    cfg = train_backend_cfg(task, meta, trials, domain_rand)
     env = task_registry.get_env_class(task)(cfg, sim_backend=sim, sim_device=device, seed=seed)
     env.use_pd_gains(meta)  # the bundle's PD, as on the robot
     sess = ort.InferenceSession(os.path.join(bundle, "policy.onnx"), providers=["CPUExecutionProvider"])
@@ -52,7 +61,7 @@ def train_backend_trials(task, bundle, meta, trials, domain_rand, sim, device, s
         act = sess.run(None, {"obs": obs["policy"].cpu().numpy().astype(np.float32)})[0]
         obs, _, _, _ = env.step(torch.as_tensor(act, device=env.device))
         record_env_step(rec, env)
-    return rec.results(), rec, type(env.sim).__name__
+    return rec.results(), rec, type(env.sim).__name__, float(env.sim.model.opt.timestep)
 
 
 def main(argv=None):
@@ -105,13 +114,14 @@ def main(argv=None):
     out = args.out or os.path.join(LOGS_DIR, "eval", f"{args.task}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}")
     os.makedirs(out, exist_ok=True)
 
-    m_train, rec_train, backend = train_backend_trials(args.task, bundle, meta, args.trials, dr, args.sim, device, args.seed)
+    m_train, rec_train, backend, train_dt = train_backend_trials(args.task, bundle, meta, args.trials, dr, args.sim, device, args.seed)
     m_s2s, rec_s2s = run_sim2sim(runtime, env_cfg, args.trials, 10.0, dr, args.seed)
     s_train, s_s2s = summarize(m_train), summarize(m_s2s)
     robot = meta["robot"].split("_")[0]
     paper = PAPER.get(robot, {})
     head = f"{args.task}: {args.trials} trials x 10 s, DR {'on' if dr else 'off'}"
-    lines = [f"| {head} | training backend ({backend}) | sim2sim (MuJoCo 1 kHz) | paper |", "|---|---|---|---|"]
+    lines = [f"| {head} | training backend ({backend}, {train_dt * 1e3:g} ms step) | sim2sim (MuJoCo 1 kHz) | paper |",
+             "|---|---|---|---|"]
     from legged_srl.utils.sim2sim import METRIC_ROWS
 
     for label, key, fmt in METRIC_ROWS:
@@ -126,7 +136,7 @@ def main(argv=None):
         fh.write(md + "\n")
     with open(os.path.join(out, "eval.json"), "w") as fh:
         json.dump({"task": args.task, "bundle": bundle, "trials": args.trials, "domain_rand": dr,
-                   "training_backend": {"sim": backend, "summary": s_train},
+                   "training_backend": {"sim": backend, "sim_dt": train_dt, "summary": s_train},
                    "sim2sim": {"summary": s_s2s}, "paper": paper}, fh, indent=1)
     from legged_srl.utils.figures import trace_plots
 

@@ -19,6 +19,10 @@ def test_evaluate_writes_outputs(tmp_path):
         assert 0.0 <= s["success"] <= 1.0 and s["jump_distance_commanded"] == s["jump_distance_commanded"]
     assert "| success rate |" in (tmp_path / "eval.md").read_text()
     assert (tmp_path / "velocity.png").stat().st_size > 10_000
+    # the training backend runs at the physics step the bundle's policy trained at
+    import yaml
+    with open(os.path.join(ROOT, "deploy", "policies", "go2_jump", "deploy.yaml")) as f:
+        assert data["training_backend"]["sim_dt"] == yaml.safe_load(f)["sim_dt"]
 
 
 def test_converged_iteration_needs_the_length_to_stay_above_950():
