@@ -83,6 +83,10 @@ class SrlRuntime:
             raise BundleError(f"bundle's SLIP/IK parameters are unusable: {e}")
         self.damping = np.zeros(self.num, dtype=bool)
         self.last_obs = None
+        # sim2sim only (0 on a robot): uniform noise on the observation, this times the declaration's
+        # training noise, to check how a policy copes with noisy sensors
+        self.obs_noise_level = 0.0
+        self._noise_rng = np.random.default_rng(seed)
 
     def _feedforward(self, m, seed):
         cal = m["slip_calibration"]
@@ -135,7 +139,10 @@ class SrlRuntime:
         if not self.use_ff:
             a_ff = np.tile(self.default, (self.num, 1))
         values = obs_decl.term_values(quat, lin_vel, gyro, q, dq, a_ff)
-        obs = np.nan_to_num(obs_decl.build(values, self.n)).astype(np.float32)
+        noise = None
+        if self.obs_noise_level:
+            noise = self.obs_noise_level * self._noise_rng.uniform(-1.0, 1.0, (len(q), obs_decl.obs_dim(self.n)))
+        obs = np.nan_to_num(obs_decl.build(values, self.n, noise=noise)).astype(np.float32)
         self.last_obs = obs
         a_fb = np.clip(self.session.run(None, {"obs": obs})[0].astype(np.float64), -1.0, 1.0)
         target = np.clip(a_ff + self.k_b * a_fb, self.lower, self.upper)

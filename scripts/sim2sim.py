@@ -28,8 +28,13 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--physics_dt", type=positive(float), default=0.001,
                    help="physics step (s); 0.001 = PD at 1 kHz as on the robot, 0.005 = the training step")
+    p.add_argument("--obs_noise", type=float, default=0.0, metavar="LEVEL",
+                   help="add the training's observation noise times LEVEL (1: as in training; default 0, as a "
+                        "robot's runtime)")
     p.add_argument("--json", help="write per-episode metrics and the summary here")
     args = p.parse_args(argv)
+    if args.obs_noise < 0:
+        p.error(f"--obs_noise must be >= 0, got {args.obs_noise}")
     env_cfg, _ = task_registry.get_cfgs(args.task, p)
     bundle = args.bundle or os.path.join(ROOT, "deploy", "policies", args.task)
 
@@ -40,6 +45,7 @@ def main(argv=None):
         runtime = open_runtime(bundle, env_cfg, args.episodes, args.seed)
     except BundleError as e:
         p.error(str(e))
+    runtime.obs_noise_level = args.obs_noise
     if runtime.meta.get("task") != args.task:
         print(f"note: bundle was trained on {runtime.meta.get('task')!r}, running it on {args.task!r}")
     m, _ = run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed,
@@ -47,10 +53,11 @@ def main(argv=None):
     s = summarize(m)
     dr = "off" if args.no_domain_rand else "on"
     hz = round(1.0 / args.physics_dt)
-    print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s, plain MuJoCo {hz} Hz, DR {dr}"))
+    noise = f", obs noise x{args.obs_noise:g}" if args.obs_noise else ""
+    print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s, plain MuJoCo {hz} Hz, DR {dr}{noise}"))
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand,
+            json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand, "obs_noise": args.obs_noise,
                        "summary": s, "episodes": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in m.items()}},
                       f, indent=1)
     return 0

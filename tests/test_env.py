@@ -45,6 +45,21 @@ def test_observation_size_and_order(task, size):
     assert noise.shape == (size,) and noise[start["joint_vel"]] == pytest.approx(1.5 * 0.05)
 
 
+def test_observation_noise_level_scales_the_policy_noise():
+    """env.obs_noise_level: 0 hands the policy the clean observation (the critic's first part),
+    1 the declaration's uniform noise, within its half-widths."""
+    out = {}
+    for level in (0.0, 1.0):
+        cfg, _ = task_registry.get_cfgs("go2_jump")
+        cfg.env.num_envs, cfg.env.obs_noise_level, cfg.domain_rand.enabled = 4, level, False
+        env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+        obs, _, _, _ = env.step(torch.zeros(4, env.num_actions))
+        out[level] = (obs["policy"] - obs["privileged"][:, :env.n_obs]).abs()
+    half = torch.as_tensor(obs_decl.noise_vector(env.num_actions), dtype=torch.float32)
+    assert out[0.0].max() == 0
+    assert (out[1.0] <= half + 1e-6).all() and out[1.0].max() > 0.5 * half.max()
+
+
 @pytest.mark.parametrize("task", TASKS)
 def test_reward_term_signs(task):
     env = make_env(task)

@@ -89,6 +89,26 @@ def test_runtime_observation_equals_env(bundle):
             np.testing.assert_allclose(rt.last_obs[:, sl], ref[:, sl], atol=2e-4, rtol=0, err_msg=f"{t['name']} at step {k}")
 
 
+def test_runtime_observation_noise_is_off_unless_asked(bundle):
+    """obs_noise_level (sim2sim's --obs_noise): 0 by default; 1 adds the declaration's training
+    noise, each element within its half-width."""
+    task, env, _, out = bundle
+    k = 16
+    rt = SrlRuntime(out, num_robots=k)
+    rt.reset()
+    n = len(rt.default)
+    state = [np.tile(x, (k, 1)) for x in ([1.0, 0, 0, 0], [0.1, 0, 0], [0.2, 0, 0], rt.default, np.zeros(n))]
+    rt.step(*state)
+    clean = rt.last_obs.copy()
+    assert rt.obs_noise_level == 0
+    rt.reset()
+    rt.obs_noise_level = 1.0
+    rt.step(*state)
+    diff = np.abs(rt.last_obs - clean)
+    half = obs_decl.noise_vector(n)
+    assert (diff <= half + 1e-5).all() and diff.max() > 0.5 * half.max()
+
+
 def test_runtime_refuses_mismatched_bundle(bundle):
     task, env, _, out = bundle
     names = list(env.cfg.asset.joint_names)

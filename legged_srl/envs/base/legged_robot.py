@@ -511,7 +511,7 @@ class LeggedRobot(VecEnv):
         values = self._obs_values()
         clean = obs_decl.build(values, self.num_actions)
         noise = torch.rand(self.num_envs, self.n_obs, generator=self.gen, device=self.device) * 2 - 1
-        policy = clean + noise * obs_decl.noise_vector(self.num_actions, like=clean)
+        policy = clean + noise * (obs_decl.noise_vector(self.num_actions, like=clean) * float(self.cfg.env.obs_noise_level))
         slip_err = torch.stack([self.com_pos[:, 0], self.com_pos[:, 2]], -1) - self.targets.com_pos - self.slip_offset
         state = (self.targets.state.long()[:, None] == self._state_ids).float()   # one-hot FSM state
         privileged = torch.cat([clean, self.base_pos[:, 2:3], slip_err, self.targets.com_vel, state,

@@ -11,6 +11,7 @@ class LeggedRobotCfg(BaseConfig):
         episode_length_s = 10.0         # 1000 control steps at 100 Hz (paper §3.4 termination)
         send_timeouts = True            # time-outs are bootstrapped by PPO
         env_spacing = 0.0               # worlds are independent in MuJoCo Warp: no spacing needed
+        obs_noise_level = 1.0           # x the observation declaration's noise on the policy input (0: none)
 
     class asset:
         scene = None                    # MJCF scene under resources/robots/
