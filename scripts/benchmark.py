@@ -42,17 +42,19 @@ def physics_rate(env, seconds):
 
 
 def env_rate(env, seconds):
+    """Env steps/s with random actions, under inference mode as in rsl_rl's rollout."""
     import torch
 
-    a = torch.zeros(env.num_envs, env.num_actions, device=env.device)
-    env.step(a)
-    sync(env.device)
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        for _ in range(10):
-            env.step(torch.rand_like(a) * 2 - 1)
-        n += 10
-    sync(env.device)
+    with torch.inference_mode():
+        a = torch.zeros(env.num_envs, env.num_actions, device=env.device)
+        env.step(a)
+        sync(env.device)
+        n, t0 = 0, time.perf_counter()
+        while time.perf_counter() - t0 < seconds:
+            for _ in range(10):
+                env.step(torch.rand_like(a) * 2 - 1)
+            n += 10
+        sync(env.device)
     return n * env.num_envs / (time.perf_counter() - t0)
 
 
