@@ -28,13 +28,11 @@ def main(argv=None):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--physics_dt", type=positive(float), default=0.001,
                    help="physics step (s); 0.001 = PD at 1 kHz as on the robot, 0.005 = the training step")
-    p.add_argument("--obs_noise", type=float, default=0.0, metavar="LEVEL",
+    p.add_argument("--obs_noise", type=positive(float, zero=True), default=0.0, metavar="LEVEL",
                    help="add the training's observation noise times LEVEL (1: as in training; default 0, as a "
                         "robot's runtime)")
     p.add_argument("--json", help="write per-episode metrics and the summary here")
     args = p.parse_args(argv)
-    if args.obs_noise < 0:
-        p.error(f"--obs_noise must be >= 0, got {args.obs_noise}")
     env_cfg, _ = task_registry.get_cfgs(args.task, p)
     bundle = args.bundle or os.path.join(ROOT, "deploy", "policies", args.task)
 

@@ -29,14 +29,15 @@ def add_legged_gym_args(parser, task_default="x02_jump"):
     return parser
 
 
-def positive(kind=int):
+def positive(kind=int, zero=False):
+    """An argparse type: a number > 0 (>= 0 with zero=True)."""
     def check(text):
         try:
             v = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a number")
-        if v <= 0:
-            raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+        if v < 0 or (v == 0 and not zero):
+            raise argparse.ArgumentTypeError(f"{text!r} must be {'>=' if zero else '>'} 0")
         return v
     return check
 
