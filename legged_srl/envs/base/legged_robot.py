@@ -71,6 +71,8 @@ class LeggedRobot(VecEnv):
         self.jump = JumpTracker(n, self.arr)
 
         self.n_obs = obs_decl.obs_dim(self.num_actions)
+        # half-widths of the policy input's uniform noise (the declaration's, x env.obs_noise_level)
+        self._obs_noise = t(obs_decl.noise_vector(self.num_actions) * float(cfg.env.obs_noise_level))
         self._episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
         self.episode_steps = torch.zeros(n, device=dev)   # steps since reset (the runner may randomize episode_length_buf)
         self.reset_buf = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -511,7 +513,7 @@ class LeggedRobot(VecEnv):
         values = self._obs_values()
         clean = obs_decl.build(values, self.num_actions)
         noise = torch.rand(self.num_envs, self.n_obs, generator=self.gen, device=self.device) * 2 - 1
-        policy = clean + noise * (obs_decl.noise_vector(self.num_actions, like=clean) * float(self.cfg.env.obs_noise_level))
+        policy = clean + noise * self._obs_noise
         slip_err = torch.stack([self.com_pos[:, 0], self.com_pos[:, 2]], -1) - self.targets.com_pos - self.slip_offset
         state = (self.targets.state.long()[:, None] == self._state_ids).float()   # one-hot FSM state
         privileged = torch.cat([clean, self.base_pos[:, 2:3], slip_err, self.targets.com_vel, state,
