@@ -110,6 +110,16 @@ def ppo_breakdown(runner, iterations):
     return {k: v / iterations for k, v in ms.items()}
 
 
+def backend_ratios(rows):
+    """MujocoSim's rate over WarpSim's for each (task, envs) measured on both: the simulator step
+    (``sim.step()``: decimation physics steps with the PD, state read back) and the full env step."""
+    by = {(r["task"], r["num_envs"], r["sim"]): r for r in rows}
+    return [{"task": t, "num_envs": n,
+             "physics": r["physics_steps_per_s"] / by[t, n, "warp"]["physics_steps_per_s"],
+             "env_step": r["env_steps_per_s"] / by[t, n, "warp"]["env_steps_per_s"]}
+            for (t, n, sim), r in by.items() if sim == "mujoco" and (t, n, "warp") in by]
+
+
 def main(argv=None):
     p = ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--task", nargs="+", default=["go2_jump", "x02_jump"])
@@ -169,9 +179,13 @@ def main(argv=None):
             if b:
                 print(f"{r['task']:<16}{r['sim']:<8}{r['num_envs']:>6}" + "".join(f"{b[k]:>10.1f}" for k in BREAKDOWN)
                       + f"{sum(b.values()):>10.1f}")
+    ratios = backend_ratios(rows)
+    for r in ratios:
+        print(f"{r['task']} at {r['num_envs']} envs, MujocoSim / WarpSim: simulator step "
+              f"{r['physics']:.1f}x, full env step {r['env_step']:.1f}x")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"info": info, "results": rows}, f, indent=1)
+            json.dump({"info": info, "results": rows, "mujoco_over_warp": ratios}, f, indent=1)
     return 0
 
 

@@ -32,6 +32,11 @@ def test_benchmark_measures_both_cpu_backends_and_the_ppo_breakdown(tmp_path):
         learn_ms = 1e3 * steps * row["num_envs"] / row["ppo_env_steps_per_s"]
         assert 0.25 * learn_ms < sum(parts.values()) < 4 * learn_ms
     assert "ms per PPO iteration" in r.stdout
+    (ratio,) = data["mujoco_over_warp"]
+    assert ratio["task"] == "go2_jump" and ratio["num_envs"] == 4
+    assert ratio["physics"] == rows["mujoco"]["physics_steps_per_s"] / rows["warp"]["physics_steps_per_s"]
+    assert ratio["env_step"] == rows["mujoco"]["env_steps_per_s"] / rows["warp"]["env_steps_per_s"]
+    assert "MujocoSim / WarpSim" in r.stdout
 
 
 def test_benchmark_bad_cfg_is_a_one_line_error():
