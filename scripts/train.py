@@ -38,6 +38,9 @@ def parse(argv):
     p.add_argument("--disable_reward", action="append", default=[], metavar="NAME",
                    help="switch a reward term off by name (e.g. velocity: the w/o velocity reward ablation)")
     p.add_argument("--no_domain_rand", action="store_true", help="switch domain randomization off")
+    p.add_argument("--init_from", metavar="BUNDLE",
+                   help="start the actor from a deploy bundle's policy (e.g. deploy/policies/x02_jump) to fine-tune it; "
+                        "the critic starts fresh")
     p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a task or PPO config value, e.g. rewards.late_stage_iteration=100 or policy.init_noise_std=0.2 (YAML value)")
     args = p.parse_args(argv)
@@ -91,6 +94,8 @@ def main(argv=None):
 
     log_root = os.path.join(LOGS_DIR, train_cfg.runner.experiment_name)
     resume_path = None
+    if args.resume and args.init_from:
+        parser.error("--resume and --init_from: give one (a checkpoint to continue, or a bundle to start from)")
     if args.resume:
         try:
             resume_path = find_checkpoint(log_root, args.load_run, args.checkpoint)
@@ -113,6 +118,14 @@ def main(argv=None):
         except ValueError as e:
             parser.error(str(e))
         print(f"resumed from {resume_path} at iteration {runner.current_learning_iteration}")
+    if args.init_from:
+        from legged_srl.utils.export import load_bundle_actor
+
+        try:
+            load_bundle_actor(runner.alg.get_policy(), env, args.task, args.init_from)
+        except ValueError as e:
+            parser.error(str(e))
+        print(f"actor from the bundle {args.init_from} (critic fresh)")
     if log_dir:
         import yaml
 
@@ -121,7 +134,7 @@ def main(argv=None):
             yaml.safe_dump({"task": args.task, "env": plain(class_to_dict(env_cfg)),
                             "train": plain(runner_cfg), "sim": type(env.sim).__name__, "device": device,
                             "model_facts": plain(model_facts(env.model, env_cfg)),
-                            "resumed_from": resume_path}, f, sort_keys=False)
+                            "resumed_from": resume_path, "init_from": args.init_from}, f, sort_keys=False)
     print(f"{args.task}: {env.num_envs} envs on {type(env.sim).__name__} ({device}), "
           f"obs {env.n_obs}, actions {env.num_actions}, set-up {time.time() - t0:.1f} s, logs {log_dir}")
 

@@ -69,6 +69,18 @@ def test_metadata_carries_the_facts(bundle):
     assert meta["kp"] == pytest.approx(env.model.actuator_gainprm[:, 0].tolist())
 
 
+def test_bundle_actor_loads_back_for_fine_tuning(bundle):
+    from legged_srl.utils.export import load_bundle_actor
+
+    task, env, actor, out = bundle
+    _, fresh = make(task)   # another actor, another random normalizer
+    obs = torch.randn(9, env.n_obs)
+    assert np.abs(deterministic(fresh, obs) - deterministic(actor, obs)).max() > 1e-3
+    load_bundle_actor(fresh, env, task, out)
+    np.testing.assert_allclose(deterministic(fresh, obs), deterministic(actor, obs), atol=1e-5, rtol=0)
+    np.testing.assert_allclose(fresh.obs_normalizer._var, actor.obs_normalizer._std ** 2, rtol=1e-5)
+
+
 def test_runtime_observation_equals_env(bundle):
     """Same state -> the runtime builds the env's (noise-free) observation, term by term."""
     task, env, _, out = bundle

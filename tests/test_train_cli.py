@@ -79,6 +79,11 @@ def test_interrupt_writes_checkpoint(inherited):
     (["--task", "go2_jump", "--disable_reward", "speed"], "reward terms are live"),
     (["--task", "go2_jump", "--resume", "--experiment_name", "test_none_here"], "no runs to resume"),
     (["--task", "go2_jump", "--cfg", "rewards.nope=1"], "rewards has no key 'nope'"),
+    (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--init_from", "deploy/policies/x02_jump"],
+     "its robot (x02_lite) is not this run's (go2)"),
+    (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--init_from", "no/such/bundle"],
+     "no policy.onnx there"),
+    (["--task", "go2_jump", "--resume", "--init_from", "deploy/policies/go2_jump"], "--resume and --init_from"),
 ])
 def test_bad_input_one_line_exit_2(args, msg):
     r = run(*args, timeout=120)

@@ -85,3 +85,42 @@ def export_bundle(actor, env, task, out_dir):
         f.write("# legged_srl deploy bundle: the facts inside policy.onnx's metadata, for people.\n")
         yaml.safe_dump(plain(facts), f, sort_keys=False, default_flow_style=None, width=120)
     return facts
+
+
+def load_bundle_actor(actor, env, task, bundle_dir):
+    """Set ``actor`` (its observation normalizer and MLP) from a bundle's policy.onnx, to fine-tune a
+    shipped policy: the inverse of ``export_bundle``. The bundle must be of the same robot, joints,
+    observation and network shape (another task of the robot is fine); ValueError (one line) otherwise. The critic is not in a bundle
+    and starts fresh; the normalizer keeps adapting from the bundle's statistics."""
+    import onnx
+    from onnx import numpy_helper
+
+    from deploy.runtime import load_metadata
+
+    path = os.path.join(bundle_dir, "policy.onnx")
+    if not os.path.isfile(path):
+        raise ValueError(f"--init_from {bundle_dir}: no policy.onnx there (a bundle folder, e.g. deploy/policies/{task})")
+    facts = load_metadata(path)
+    ours = json.loads(json.dumps(bundle_facts(env, task)))   # as the metadata stores them
+    for key in ("robot", "joint_names", "obs_dim", "action_dim", "observation"):
+        if facts.get(key) != ours[key]:
+            raise ValueError(f"--init_from {bundle_dir}: its {key} ({facts.get(key)}) is not this run's ({ours[key]})")
+    model = onnx.load(path)
+    weights = {i.name: torch.from_numpy(numpy_helper.to_array(i).copy()) for i in model.graph.initializer}
+    mlp = {k[len("mlp."):]: v for k, v in weights.items() if k.startswith("mlp.")}
+    norm = actor.obs_normalizer
+    # (x - mean) / (std + eps): the export folds std + eps into the Div node's constant
+    div = [n for n in model.graph.node if n.op_type == "Div"]
+    if not hasattr(norm, "_mean") or "obs_normalizer._mean" not in weights or len(div) != 1 or div[0].input[1] not in weights:
+        raise ValueError(f"--init_from {bundle_dir}: its policy.onnx and this run's actor do not both normalize observations")
+    try:
+        actor.mlp.load_state_dict(mlp)
+    except RuntimeError as e:
+        raise ValueError(f"--init_from {bundle_dir}: its network does not fit this run's actor ({str(e).splitlines()[0][:120]})")
+    with torch.no_grad():
+        std = weights[div[0].input[1]] - norm.eps
+        norm._mean.copy_(weights["obs_normalizer._mean"])
+        norm._std.copy_(std)
+        norm._var.copy_(std ** 2)
+        norm.count.fill_(10 ** 9)   # a long history: new samples move the statistics little
+    return facts
