@@ -41,6 +41,8 @@ def parse(argv):
     p.add_argument("--init_from", metavar="BUNDLE",
                    help="start the actor from a deploy bundle's policy (e.g. deploy/policies/x02_jump) to fine-tune it; "
                         "the critic starts fresh")
+    p.add_argument("--critic_warmup", type=positive(int, zero=True), default=100, metavar="N",
+                   help="with --init_from: the first N PPO updates train the fresh critic alone (actor frozen)")
     p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a task or PPO config value, e.g. rewards.late_stage_iteration=100 or policy.init_noise_std=0.2 (YAML value)")
     args = p.parse_args(argv)
@@ -125,7 +127,8 @@ def main(argv=None):
             load_bundle_actor(runner.alg.get_policy(), env, args.task, args.init_from)
         except ValueError as e:
             parser.error(str(e))
-        print(f"actor from the bundle {args.init_from} (critic fresh)")
+        runner.freeze_actor_for(args.critic_warmup)
+        print(f"actor from the bundle {args.init_from}; the fresh critic trains alone for {args.critic_warmup} iterations")
     if log_dir:
         import yaml
 

@@ -133,6 +133,32 @@ def test_torchrun_two_ranks_on_the_cpu():
     assert "Total steps: 768" in r.stdout   # 2 iterations x 24 steps x 8 envs x 2 ranks
 
 
+def test_critic_warmup_freezes_the_actor_then_lets_it_learn():
+    """freeze_actor_for(1) (train.py --init_from's critic warm-up): the first PPO update moves the
+    critic only, the next one the actor too."""
+    import torch
+    from legged_srl.utils.ppo import SrlRunner, rsl_rl_cfg
+    from legged_srl.utils.task_registry import task_registry
+
+    cfg, tcfg = task_registry.get_cfgs("go2_jump")
+    cfg.env.num_envs = 4
+    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+    rcfg = rsl_rl_cfg(tcfg)
+    rcfg["num_steps_per_env"] = env.num_steps_per_env = 8
+    runner = SrlRunner(env, rcfg, log_dir=None, device="cpu")
+    runner.freeze_actor_for(1)
+    alg = runner.alg
+    snap = lambda m: [q.detach().clone() for q in m.parameters()]  # noqa: E731
+    moved = lambda a, b: any(not torch.equal(x, y) for x, y in zip(a, b))  # noqa: E731
+    actor0, critic0 = snap(alg.actor), snap(alg.critic)
+    runner.learn(1)
+    actor1, critic1 = snap(alg.actor), snap(alg.critic)
+    assert not moved(actor0, actor1) and moved(critic0, critic1)
+    assert all(q.requires_grad for q in alg.actor.parameters())
+    runner.learn(1)
+    assert moved(actor1, snap(alg.actor))
+
+
 def test_episode_logger_fills_the_buffers_rsl_rl_would():
     """EpisodeLogger keeps episode returns/lengths on the device and gathers them once per
     iteration; the 100-episode buffers must hold what rsl_rl's per-step Logger puts there."""

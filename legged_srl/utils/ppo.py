@@ -117,6 +117,26 @@ class SrlRunner(OnPolicyRunner):
                                  "world_size": world}
         torch.distributed.init_process_group(backend="gloo", rank=self.gpu_global_rank, world_size=world)
 
+    def freeze_actor_for(self, updates):
+        """The next ``updates`` PPO updates train the critic alone (the actor's parameters frozen): a
+        policy started from a bundle keeps acting as it did while its fresh critic learns its values."""
+        alg, update, left = self.alg, self.alg.update, [int(updates)]
+
+        def update_critic_first():
+            if left[0] <= 0:
+                return update()
+            left[0] -= 1
+            params = list(alg.actor.parameters())
+            for q in params:
+                q.requires_grad_(False)
+            try:
+                return update()
+            finally:
+                for q in params:
+                    q.requires_grad_(True)
+
+        alg.update = update_critic_first
+
     def save(self, path, infos=None):
         infos = dict(infos or {})
         infos["common_step_counter"] = int(self.env.common_step_counter)
