@@ -79,6 +79,7 @@ def test_interrupt_writes_checkpoint(inherited):
     (["--task", "go2_jump", "--disable_reward", "speed"], "reward terms are live"),
     (["--task", "go2_jump", "--resume", "--experiment_name", "test_none_here"], "no runs to resume"),
     (["--task", "go2_jump", "--cfg", "rewards.nope=1"], "rewards has no key 'nope'"),
+    (["--task", "go2_jump", "--cfg", "algorithm.learning_rate=fast"], "algorithm.learning_rate takes a number, not 'fast'"),
     (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--init_from", "deploy/policies/x02_jump"],
      "its robot (x02_lite) is not this run's (go2)"),
     (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--init_from", "no/such/bundle"],
@@ -90,6 +91,16 @@ def test_bad_input_one_line_exit_2(args, msg):
     assert r.returncode == 2
     err = r.stderr.strip().splitlines()
     assert len(err) == 1 and msg in err[0], r.stderr
+
+
+def test_cfg_reads_exponent_numbers():
+    """YAML takes 1e-4 (no dot) for a string: --cfg makes it the number the key holds."""
+    from legged_srl.utils.cli import override
+    from legged_srl.utils.task_registry import task_registry
+
+    _, tcfg = task_registry.get_cfgs("go2_jump")
+    override(tcfg, "algorithm.learning_rate=1e-4")
+    assert tcfg.algorithm.learning_rate == 1e-4 and isinstance(tcfg.algorithm.learning_rate, float)
 
 
 def test_corrupt_checkpoint_one_line():

@@ -57,7 +57,13 @@ def override(cfg, item):
         obj = getattr(obj, sec)
     if not hasattr(obj, key):
         raise ValueError(f"--cfg {item!r}: {'.'.join(sections)} has no key {key!r}")
-    setattr(obj, key, yaml.safe_load(text))
+    value, old = yaml.safe_load(text), getattr(obj, key)
+    if isinstance(old, (int, float)) and not isinstance(old, bool) and isinstance(value, str):
+        try:
+            value = float(value)   # YAML reads 1e-4 (no dot) as a string
+        except ValueError:
+            raise ValueError(f"--cfg {item!r}: {path} takes a number, not {text!r}")
+    setattr(obj, key, value)
 
 
 def apply_overrides(env_cfg, train_cfg, items, parser):
