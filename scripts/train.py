@@ -40,7 +40,8 @@ def parse(argv):
     p.add_argument("--no_domain_rand", action="store_true", help="switch domain randomization off")
     p.add_argument("--init_from", metavar="BUNDLE",
                    help="start the actor from a deploy bundle's policy (e.g. deploy/policies/x02_jump) to fine-tune it; "
-                        "the critic starts fresh")
+                        "the critic starts fresh; the exploration std is the bundle's if it carries one, else "
+                        "policy.init_noise_std (0.2: set about 0.05 for the shipped bundles, see the README)")
     p.add_argument("--critic_warmup", type=positive(int, zero=True), default=100, metavar="N",
                    help="with --init_from: the first N PPO updates train the fresh critic alone (actor frozen)")
     p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -124,11 +125,13 @@ def main(argv=None):
         from legged_srl.utils.export import load_bundle_actor
 
         try:
-            load_bundle_actor(runner.alg.get_policy(), env, args.task, args.init_from)
+            facts = load_bundle_actor(runner.alg.get_policy(), env, args.task, args.init_from)
         except ValueError as e:
             parser.error(str(e))
         runner.freeze_actor_for(args.critic_warmup)
-        print(f"actor from the bundle {args.init_from}; the fresh critic trains alone for {args.critic_warmup} iterations")
+        std = "the bundle's" if "action_std" in facts else f"{train_cfg.policy.init_noise_std} (policy.init_noise_std: the bundle carries none)"
+        print(f"actor from the bundle {args.init_from}, exploration std {std}; "
+              f"the fresh critic trains alone for {args.critic_warmup} iterations")
     if log_dir:
         import yaml
 

@@ -79,6 +79,12 @@ def test_bundle_actor_loads_back_for_fine_tuning(bundle):
     load_bundle_actor(fresh, env, task, out)
     np.testing.assert_allclose(deterministic(fresh, obs), deterministic(actor, obs), atol=1e-5, rtol=0)
     np.testing.assert_allclose(fresh.obs_normalizer._var, actor.obs_normalizer._std ** 2, rtol=1e-5)
+    # the exploration noise comes back too (the make()s' actors both start at init_noise_std: set one apart)
+    assert load_metadata(os.path.join(out, "policy.onnx"))["action_std"] == actor.distribution.std_param.tolist()
+    with torch.no_grad():
+        fresh.distribution.std_param.fill_(0.7)
+    load_bundle_actor(fresh, env, task, out)
+    assert torch.equal(fresh.distribution.std_param, actor.distribution.std_param)
 
 
 def test_runtime_observation_equals_env(bundle):

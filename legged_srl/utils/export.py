@@ -68,6 +68,9 @@ def export_bundle(actor, env, task, out_dir):
 
     os.makedirs(out_dir, exist_ok=True)
     facts = bundle_facts(env, task)
+    std = action_std(actor)
+    if std is not None:   # not used to act: the exploration noise a fine-tune (train.py --init_from) resumes with
+        facts["action_std"] = std.tolist()
     policy = _Policy(actor)
     path = os.path.join(out_dir, "policy.onnx")
     dummy = torch.zeros(1, env.n_obs)
@@ -87,11 +90,23 @@ def export_bundle(actor, env, task, out_dir):
     return facts
 
 
+def action_std(actor):
+    """The actor's exploration standard deviation per action (None without a Gaussian distribution)."""
+    d = actor.distribution
+    if hasattr(d, "std_param"):
+        return d.std_param.detach().cpu()
+    if hasattr(d, "log_std_param"):
+        return d.log_std_param.detach().exp().cpu()
+    return None
+
+
 def load_bundle_actor(actor, env, task, bundle_dir):
-    """Set ``actor`` (its observation normalizer and MLP) from a bundle's policy.onnx, to fine-tune a
-    shipped policy: the inverse of ``export_bundle``. The bundle must be of the same robot, joints,
-    observation and network shape (another task of the robot is fine); ValueError (one line) otherwise. The critic is not in a bundle
-    and starts fresh; the normalizer keeps adapting from the bundle's statistics."""
+    """Set ``actor`` (observation normalizer, MLP, exploration std) from a bundle's policy.onnx, to
+    fine-tune a shipped policy: the inverse of ``export_bundle``. The bundle must be of the same robot,
+    joints, observation and network shape (another task of the robot is fine); ValueError (one line)
+    otherwise. The critic is not in a bundle and starts fresh; the normalizer keeps adapting from the
+    bundle's statistics; the std is the bundle's where it carries one (``action_std``, bundles exported
+    since), else the run's ``policy.init_noise_std``."""
     import onnx
     from onnx import numpy_helper
 
@@ -123,4 +138,9 @@ def load_bundle_actor(actor, env, task, bundle_dir):
         norm._std.copy_(std)
         norm._var.copy_(std ** 2)
         norm.count.fill_(10 ** 9)   # a long history: new samples move the statistics little
+        d, std = actor.distribution, facts.get("action_std")
+        if std is not None and hasattr(d, "std_param"):
+            d.std_param.copy_(torch.tensor(std))
+        elif std is not None and hasattr(d, "log_std_param"):
+            d.log_std_param.copy_(torch.tensor(std).log())
     return facts
