@@ -165,7 +165,6 @@ def test_critic_warmup_freezes_the_actor_then_lets_it_learn():
     runner.learn(1)
     actor1, critic1 = snap(alg.actor), snap(alg.critic)
     assert not moved(actor0, actor1) and moved(critic0, critic1)
-    assert all(q.requires_grad for q in alg.actor.parameters())
     runner.learn(1)
     assert moved(actor1, snap(alg.actor))
 

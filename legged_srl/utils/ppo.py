@@ -118,22 +118,23 @@ class SrlRunner(OnPolicyRunner):
         torch.distributed.init_process_group(backend="gloo", rank=self.gpu_global_rank, world_size=world)
 
     def freeze_actor_for(self, updates):
-        """The next ``updates`` PPO updates train the critic alone (the actor's parameters frozen): a
-        policy started from a bundle keeps acting as it did while its fresh critic learns its values."""
+        """The next ``updates`` PPO updates train the critic alone: the actor's parameters are put
+        back after each, so a policy started from a bundle keeps acting as it did while its fresh
+        critic learns its values (and Adam's moments and the adaptive learning rate settle meanwhile,
+        so the first real update does not jolt every weight by the learning rate)."""
         alg, update, left = self.alg, self.alg.update, [int(updates)]
 
         def update_critic_first():
             if left[0] <= 0:
                 return update()
             left[0] -= 1
-            params = list(alg.actor.parameters())
-            for q in params:
-                q.requires_grad_(False)
+            kept = [q.detach().clone() for q in alg.actor.parameters()]
             try:
                 return update()
             finally:
-                for q in params:
-                    q.requires_grad_(True)
+                with torch.no_grad():
+                    for q, k in zip(alg.actor.parameters(), kept):
+                        q.copy_(k)
 
         alg.update = update_critic_first
 
