@@ -334,6 +334,24 @@ def test_exp_tracking_kernel_is_positive_and_peaks_at_zero_error():
         env._reward_velocity()
 
 
+def test_velocity_error_scale_weighs_the_axes():
+    """rewards.velocity_error_scale scales each axis of the velocity error before its norm."""
+    env = make_env("go2_jump", n=2)
+    env.step(torch.zeros(2, env.num_actions))
+    v = env.targets.com_vel
+    err = env.com_vel - torch.stack([v[:, 0], torch.zeros_like(v[:, 0]), v[:, 1]], -1)
+    torch.testing.assert_close(env._reward_velocity(), -err.norm(dim=-1))
+    env._vel_err_scale = torch.tensor([3.0, 1.0, 1.0])
+    scaled = err * torch.tensor([3.0, 1.0, 1.0])
+    torch.testing.assert_close(env._reward_velocity(), -scaled.norm(dim=-1))
+    assert (err[:, 0].abs() > 1e-4).all() and (env._reward_velocity() < -err.norm(dim=-1)).all()
+    cfg, _ = task_registry.get_cfgs("go2_jump")
+    cfg.env.num_envs = 1
+    cfg.rewards.velocity_error_scale = (3.0, 1.0)
+    with pytest.raises(ValueError, match="expected 3 numbers"):
+        task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+
+
 @pytest.mark.parametrize("task", TASKS)
 def test_masked_step_matches_indexed_step(task):
     """The GPU step (masked resets and DR over all worlds, no host reads, as captured in a CUDA

@@ -96,6 +96,9 @@ class LeggedRobot(VecEnv):
                 raise ValueError(f"rewards.disabled names {name!r}; reward terms: {sorted(cfg.rewards.weights)}")
         self.episode_sums = {k: torch.zeros(n, device=dev) for k in self._reward_names}
         self._w = torch.zeros(len(self._reward_names), device=dev)   # the current stage's weights
+        self._vel_err_scale = torch.tensor([float(k) for k in cfg.rewards.velocity_error_scale], device=dev)
+        if self._vel_err_scale.shape != (3,):
+            raise ValueError(f"rewards.velocity_error_scale is {cfg.rewards.velocity_error_scale!r}; expected 3 numbers (x, y, z)")
         self._late = None
         self._set_stage()
         # episode statistics summed on the device over the resets of a rollout, read once per rollout
@@ -485,7 +488,8 @@ class LeggedRobot(VecEnv):
     def _reward_velocity(self):
         v = self.targets.com_vel
         target = torch.stack([v[:, 0], torch.zeros_like(v[:, 0]), v[:, 1]], -1)
-        return self._tracking((self.com_vel - target).norm(dim=-1), self.cfg.rewards.sigma_velocity)
+        err = (self.com_vel - target) * self._vel_err_scale
+        return self._tracking(err.norm(dim=-1), self.cfg.rewards.sigma_velocity)
 
     def _reward_sync(self):
         return -(self.q[:, self._sync_a] - self._sync_s * self.q[:, self._sync_b]).abs().sum(-1)

@@ -91,6 +91,8 @@ class LeggedRobotCfg(BaseConfig):
         # the tracking kernel of legged_gym, positive, so following the SLIP pays more than standing.
         tracking_kernel = "linear"
         sigma_velocity = 0.5            # m/s, exp kernel width of the velocity term
+        # per-axis (x, y, z) scale of the CoM velocity error before its norm; 1, 1, 1: the paper's ||v - v_ref||
+        velocity_error_scale = (1.0, 1.0, 1.0)
         sigma_foot_pos = 0.1            # m, exp kernel width of the per-foot position term
         sync_pairs = []                 # (joint, joint, sign): r_syn compares q_a with sign * q_b
 
