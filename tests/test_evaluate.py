@@ -121,3 +121,23 @@ def test_training_steps_follow_a_run_through_its_resumes(tmp_path):
     assert resume_chain(str(first)) == [str(first)]
     assert training_steps(str(second)) == (5 + 1) * 20   # stays > 950 from iteration 5 (the dip at 4)
     assert training_steps(str(first)) == (2 + 1) * 20
+
+
+def test_parallel_cpu_runs_split_the_cores(monkeypatch):
+    """train_many's CPU runs side by side each get a share of the cores (OMP_NUM_THREADS), which
+    torch and MujocoSim follow; one run alone, or a thread count given, is left as it is."""
+    from legged_srl.sim import load_model
+    from legged_srl.sim.mujoco_sim import MujocoSim
+    from legged_srl.utils.table import run_env
+    from legged_srl.utils.task_registry import task_registry
+
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    monkeypatch.setattr(os, "cpu_count", lambda: 8)
+    assert run_env("cpu", 2)["OMP_NUM_THREADS"] == "4" and run_env(None, 16)["OMP_NUM_THREADS"] == "1"
+    assert "OMP_NUM_THREADS" not in run_env("cpu", 1)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    assert run_env("cpu", 2)["OMP_NUM_THREADS"] == "3"
+    model = load_model(task_registry.get_cfgs("go2_jump")[0])
+    assert MujocoSim(model, 16, 4).nthread == 3
+    monkeypatch.delenv("OMP_NUM_THREADS")
+    assert MujocoSim(model, 16, 4).nthread == 8 and MujocoSim(model, 16, 4, nthread=2).nthread == 2

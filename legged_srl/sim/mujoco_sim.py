@@ -21,7 +21,8 @@ class MujocoSim(Sim):
         self.device = torch.device("cpu")
         n = self.num_envs
         self.models = [copy.deepcopy(model) for _ in range(n)]
-        self.nthread = max(1, min(n, nthread or os.cpu_count() or 1))
+        # threads stepping the worlds: all cores, or OMP_NUM_THREADS where set (several runs sharing a machine)
+        self.nthread = max(1, min(n, nthread or int(os.environ.get("OMP_NUM_THREADS") or 0) or os.cpu_count() or 1))
         self.datas = [mujoco.MjData(model) for _ in range(self.nthread)]
         self._rollout = rollout.Rollout(nthread=self.nthread if self.nthread > 1 else 0)
         self.nstate = mujoco.mj_stateSize(model, STATE_SPEC)

@@ -58,7 +58,8 @@ def train_many(root, task, jobs, max_iterations, num_envs, device, parallel, log
             name, flags, seed = pending.pop(0)
             log(f"training {task} {name} ({max_iterations} iterations) ...")
             cmd = train_cmd(root, task, name, flags, seed, max_iterations, num_envs, device)
-            running.append((name, subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)))
+            running.append((name, subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                                   env=run_env(device, parallel))))
         name, proc = running.pop(0)
         _, err = proc.communicate()
         if proc.returncode:
@@ -66,6 +67,16 @@ def train_many(root, task, jobs, max_iterations, num_envs, device, parallel, log
                 other.terminate()
             last = err.strip().splitlines()[-1] if err.strip() else f"exit {proc.returncode}"
             raise RuntimeError(f"training {name} failed: {last}")
+
+
+def run_env(device, parallel):
+    """The environment of one of ``parallel`` CPU runs at once: the cores split between them
+    (OMP_NUM_THREADS, which torch and MujocoSim follow); two X02 runs on two cores, each with two
+    threads of each, took over ten times as long per iteration as one alone."""
+    env = dict(os.environ)
+    if parallel > 1 and str(device or "cpu") == "cpu" and "OMP_NUM_THREADS" not in env:
+        env["OMP_NUM_THREADS"] = str(max(1, (os.cpu_count() or 1) // parallel))
+    return env
 
 
 def train_cmd(root, task, name, flags, seed, max_iterations, num_envs, device):
