@@ -150,12 +150,15 @@ class SrlRuntime:
         out = target[:, self.to_robot]
         return out[0] if one else out
 
-    def torques(self, target, q, dq):
-        """Joint PD (run at 1 kHz) in the robot's order, clamped to the torque limits; damping mode:
-        tau = -kd dq."""
+    def torques(self, target, q, dq, clamp=True):
+        """Joint PD (run at 1 kHz) in the robot's order, clamped to the torque limits (clamp=False:
+        the PD's demand before the clamp); damping mode: tau = -kd dq."""
         one = np.ndim(target) == 1
         target, q, dq = (np.atleast_2d(np.asarray(x, dtype=np.float64))[:, self.to_bundle] for x in (target, q, dq))
         tau = self.kp * (target - q) - self.kd * dq
         tau = np.where(self.damping[:, None], -self.damping_kd * np.nan_to_num(dq), tau)
-        tau = np.clip(np.nan_to_num(tau), -self.tau_max, self.tau_max)[:, self.to_robot]
+        tau = np.nan_to_num(tau)
+        if clamp:
+            tau = np.clip(tau, -self.tau_max, self.tau_max)
+        tau = tau[:, self.to_robot]
         return tau[0] if one else tau

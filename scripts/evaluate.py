@@ -125,11 +125,12 @@ def main(argv=None):
     from legged_srl.utils.sim2sim import METRIC_ROWS
 
     for label, key, fmt in METRIC_ROWS:
-        if key not in s_train:
+        if key not in s_train and key not in s_s2s:
             continue
         f = lambda v: fmt.format(v) if v == v else "n/a"  # noqa: E731
         ref = paper.get(key)
-        lines.append(f"| {label} | {f(s_train[key])} | {f(s_s2s[key])} | {'' if ref is None else ref} |")
+        nan = float("nan")
+        lines.append(f"| {label} | {f(s_train.get(key, nan))} | {f(s_s2s.get(key, nan))} | {'' if ref is None else ref} |")
     md = "\n".join(lines)
     print(md)
     with open(os.path.join(out, "eval.md"), "w") as fh:

@@ -56,7 +56,8 @@ def main(argv=None):
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand, "obs_noise": args.obs_noise,
-                       "summary": s, "episodes": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in m.items()}},
+                       "summary": s, "episodes": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in m.items()
+                                                if not isinstance(v, dict)}},
                       f, indent=1)
     return 0
 

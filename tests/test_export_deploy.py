@@ -183,6 +183,37 @@ def test_the_two_main_tasks_have_shipped_bundles():
     assert {"go2_jump", "x02_jump"} <= set(SHIPPED)
 
 
+def test_torque_demand_is_the_models_actuator_force(bundle):
+    """rt.torques(..., clamp=False) is the PD's demand; clamped, it is the force MuJoCo's position
+    actuators apply at that instant (the model carrying the bundle's gains), which sim2sim's torque
+    rows compare with the limits."""
+    import mujoco
+
+    from legged_srl.sim import default_qpos, load_model
+    from legged_srl.sim.model import joint_qpos_adr, set_pd_gains
+
+    task, env, _, out = bundle
+    cfg, _ = task_registry.get_cfgs(task)
+    rt = SrlRuntime(out)
+    model = load_model(cfg)
+    set_pd_gains(model, rt.meta)
+    d = mujoco.MjData(model)
+    qadr, dadr = joint_qpos_adr(model)
+    rng = np.random.default_rng(0)
+    d.qpos[:] = default_qpos(model, cfg)
+    d.qpos[qadr] += rng.uniform(-0.3, 0.3, len(qadr))
+    d.qvel[dadr] = rng.uniform(-3.0, 3.0, len(dadr))
+    q, dq = d.qpos[qadr].copy(), d.qvel[dadr].copy()
+    target = np.clip(q + rng.uniform(-1.0, 1.0, len(q)), rt.lower[rt.to_robot], rt.upper[rt.to_robot])
+    d.ctrl[:] = target
+    mujoco.mj_forward(model, d)
+    demand = rt.torques(target, q, dq, clamp=False)
+    limit = rt.tau_max[rt.to_robot]
+    assert (np.abs(demand) > limit).any() and (np.abs(demand) < limit).any()
+    np.testing.assert_allclose(rt.torques(target, q, dq), np.clip(demand, -limit, limit))
+    np.testing.assert_allclose(d.actuator_force, np.clip(demand, -limit, limit), rtol=1e-6, atol=1e-6)
+
+
 @pytest.mark.parametrize("task", SHIPPED)
 def test_sim2sim_runs_on_shipped_bundle(task, tmp_path):
     out = tmp_path / "m.json"
@@ -193,3 +224,7 @@ def test_sim2sim_runs_on_shipped_bundle(task, tmp_path):
     m = json.loads(out.read_text())
     assert len(m["episodes"]["success"]) == 5
     assert 0.0 <= m["summary"]["success"] <= 1.0
+    per_joint = m["summary"]["torque_per_joint"]
+    assert len(per_joint) == len(task_registry.get_cfgs(task)[0].asset.joint_names)
+    assert all(0.0 < j["mean_frac"] < 1.0 and 0.0 <= j["at_limit"] <= 1.0 for j in per_joint.values())
+    assert max(j["at_limit"] for j in per_joint.values()) <= max(m["episodes"]["torque_at_limit"]) + 1e-12

@@ -62,12 +62,16 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
     terrain = cfg.terrain
     box = terrain.box_front_x is not None
     slip_offset_x = com0[:, 0] - gen.p_m[:, 0]
+    tau_max = runtime.tau_max[runtime.to_robot]
+    alive_steps, frac_sum, at_limit = np.zeros(n), np.zeros((n, model.nu)), np.zeros((n, model.nu))
     for _ in range(int(round(seconds / runtime.dt))):
         qpos, qvel = sim.qpos.numpy().astype(np.float64), sim.qvel.numpy().astype(np.float64)
         # box jump: the height where this jump lands, from the known scene (on a robot: perception)
         land = ground_height(gen.p_f[:, 0] + slip_offset_x + gen.command, terrain) if box else None
         target = runtime.step(sens("imu_quat"), sens("imu_gyro"), sens("imu_linvel"), qpos[:, qadr], qvel[:, dadr],
                               touchdown=touchdown, landing_height=land)
+        # the PD's torque demand at this update (its first 1 kHz step), against the torque limits
+        frac = np.abs(runtime.torques(target, qpos[:, qadr], qvel[:, dadr], clamp=False)) / tau_max
         sim.set_ctrl(torch.as_tensor(target))
         sim.step()
         step += 1
@@ -80,7 +84,19 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         t = gen.targets()
         rec.update(qpos[:, 3:7], sens("com_pos"), sens("com_vel"), t.com_pos, t.com_vel, fb,
                    runtime.ff.foot_targets(t), down, gen.command, on_box=on_box(down, fw[..., 0], terrain))
+        alive = rec.alive[:, None]
+        alive_steps += rec.alive
+        frac_sum += np.where(alive, frac, 0.0)
+        at_limit += alive & (frac >= 1.0)
     out = rec.results()
+    steps = np.maximum(alive_steps, 1)[:, None]
+    # per episode, the joint that works hardest: its mean |torque| / limit, its share of steps at the limit
+    out["torque_mean_frac"] = (frac_sum / steps).max(-1)
+    out["torque_at_limit"] = (at_limit / steps).max(-1)
+    names = [model.actuator(i).name for i in range(model.nu)]
+    total = max(float(alive_steps.sum()), 1.0)
+    out["torque_per_joint"] = {nm: {"mean_frac": float(frac_sum[:, i].sum() / total),
+                                    "at_limit": float(at_limit[:, i].sum() / total)} for i, nm in enumerate(names)}
     out["runtime_damping"] = runtime.damping.astype(float)
     return out, rec
 
@@ -92,6 +108,8 @@ METRIC_ROWS = [("success rate", "success", "{:.3f}"), ("jumps / episode", "jumps
                ("body-position error max (m)", "body_pos_err_max", "{:.3f}"),
                ("foot error mean (m)", "foot_err_mean", "{:.3f}"), ("foot error max (m)", "foot_err_max", "{:.3f}"),
                ("velocity tracking error (%)", "vel_track_err_pct", "{:+.1f}"),
+               ("torque / limit, mean (hardest joint)", "torque_mean_frac", "{:.2f}"),
+               ("steps at the torque limit (hardest joint)", "torque_at_limit", "{:.3f}"),
                ("jump distance commanded (m)", "jump_distance_commanded", "{:.3f}"),
                ("jump distance achieved (m)", "jump_distance_achieved", "{:.3f}"),
                ("jump distance error, absolute (m)", "jump_distance_abs_err", "{:.3f}"),
@@ -109,6 +127,8 @@ def summarize(metrics):
     out["jump_distance_achieved"] = float(got.mean()) if len(got) else float("nan")
     out["jump_distance_commanded"] = float(cmd.mean()) if len(cmd) else float("nan")
     out["jump_distance_abs_err"] = float(np.abs(got - cmd).mean()) if len(got) else float("nan")
+    if "torque_per_joint" in metrics:
+        out["torque_per_joint"] = metrics["torque_per_joint"]
     return out
 
 
