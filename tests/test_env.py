@@ -380,24 +380,37 @@ def test_masked_step_matches_indexed_step(task):
 @pytest.mark.parametrize("task", TASKS)
 def test_captured_step_matches_eager_step_on_the_gpu(task):
     """The env step replayed as one CUDA graph (torch + MuJoCo Warp) computes what the eager step
-    does, resets included; and its random numbers (observation noise) change from step to step."""
-    envs = [make_env(task, 64, backend="warp", device="cuda:0", graph_step=graph) for graph in (False, True)]
+    does, resets included; and its random numbers (observation noise) change from step to step.
+
+    MuJoCo Warp is not bitwise reproducible from run to run (on an H100 two eager X02 envs fed the
+    same actions parted by 0.65 in one world at step 11, then agreed again after its reset), so each
+    world of the captured step must match one of two eager envs, and worlds where any two of the
+    three part must stay rare."""
+    envs = [make_env(task, 64, backend="warp", device="cuda:0", graph_step=graph) for graph in (False, False, True)]
     for env in envs:
         env.episode_length_buf = torch.arange(64, device="cuda:0") * 15   # time-outs all along the run
     gen = torch.Generator(device="cuda:0").manual_seed(0)
-    resets, noise, kept = 0, [], None
+
+    def close(x, y):   # per world
+        x, y = x.reshape(64, -1), y.reshape(64, -1)
+        return ((x - y).abs() <= 1e-3 + 1e-3 * y.abs()).all(-1)
+
+    resets, noise, kept, parted = 0, [], None, 0
     for _ in range(120):
         a = torch.rand(64, envs[0].num_actions, device="cuda:0", generator=gen) * 2 - 1
-        (o0, r0, d0, _), (o1, r1, d1, _) = [env.step(a) for env in envs]
-        torch.testing.assert_close(o1["privileged"], o0["privileged"], atol=1e-3, rtol=1e-3)
-        torch.testing.assert_close(r1, r0, atol=1e-3, rtol=1e-3)
-        assert torch.equal(d0, d1)
-        resets += int(d0.sum())
-        clean = obs_decl.build(envs[1]._obs_values(), envs[1].num_actions)
-        noise.append(o1["policy"] - clean)
+        (oa, ra, da, _), (ob, rb, db, _), (og, rg, dg, _) = [env.step(a) for env in envs]
+        eager_agree = close(ob["privileged"], oa["privileged"]) & close(rb, ra) & (db == da)
+        match = [close(og["privileged"], o["privileged"]) & close(rg, r) & (dg == d) for o, r, d in
+                 ((oa, ra, da), (ob, rb, db))]
+        assert (match[0] | match[1]).all(), "a world of the captured step matches neither eager env"
+        # worlds where the eager envs part, or (as rarely) the captured one parts from both
+        parted += int((~eager_agree).sum() + (eager_agree & ~(match[0] & match[1])).sum())
+        resets += int(dg.sum())
+        clean = obs_decl.build(envs[2]._obs_values(), envs[2].num_actions)
+        noise.append(og["policy"] - clean)
         if kept:   # rsl_rl keeps the observation it acted on across the next step: not overwritten
             assert torch.equal(kept[0], kept[1])
-        kept = (o1["policy"], o1["policy"].clone())
-    assert envs[1]._graph is not None and not envs[1]._graph_failed
-    assert resets >= 5
+        kept = (og["policy"], og["policy"].clone())
+    assert envs[2]._graph is not None and not envs[2]._graph_failed
+    assert resets >= 5 and parted <= 64 * 120 // 50   # the eager envs themselves part rarely
     assert not torch.allclose(noise[-1], noise[-2])
