@@ -93,10 +93,10 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
     # per episode, the joint that works hardest: its mean |torque| / limit, its share of steps at the limit
     out["torque_mean_frac"] = (frac_sum / steps).max(-1)
     out["torque_at_limit"] = (at_limit / steps).max(-1)
-    names = [model.actuator(i).name for i in range(model.nu)]
-    total = max(float(alive_steps.sum()), 1.0)
+    total = max(float(alive_steps.sum()), 1.0)   # the actuators are asset.joint_names, in order (load_model)
     out["torque_per_joint"] = {nm: {"mean_frac": float(frac_sum[:, i].sum() / total),
-                                    "at_limit": float(at_limit[:, i].sum() / total)} for i, nm in enumerate(names)}
+                                    "at_limit": float(at_limit[:, i].sum() / total)}
+                               for i, nm in enumerate(cfg.asset.joint_names)}
     out["runtime_damping"] = runtime.damping.astype(float)
     return out, rec
 
