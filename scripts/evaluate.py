@@ -34,13 +34,15 @@ PAPER = {"x02": {"success": 0.985, "peak_velocity": 2.011, "jump_height": 0.127,
 
 
 def train_backend_cfg(task, meta, trials, domain_rand):
-    """The training env of a bundle's trials: its task at the physics step the policy trained at
-    (the bundle's sim_dt), ``trials`` worlds, on the task's full box."""
+    """The training env of a bundle's trials: its task at the physics step and with the feedforward
+    the policy trained with (the bundle's sim_dt and feedforward), ``trials`` worlds, on the task's
+    full box."""
     cfg, _ = task_registry.get_cfgs(task)
     cfg.env.num_envs = trials
     cfg.domain_rand.enabled = domain_rand
     cfg.terrain.box_curriculum = False
     cfg.sim.dt = float(meta.get("sim_dt", cfg.sim.dt))
+    cfg.control.feedforward = meta.get("feedforward", cfg.control.feedforward)
     return cfg
 
 

@@ -25,6 +25,17 @@ def test_evaluate_writes_outputs(tmp_path):
         assert data["training_backend"]["sim_dt"] == yaml.safe_load(f)["sim_dt"]
 
 
+def test_training_backend_takes_the_bundles_feedforward_and_step():
+    """An RL-only or w/o-FSM bundle runs on the training backend as it was trained: with its own
+    feedforward (none / oscillator) and physics step, not the task's SLIP at the task's step."""
+    sys.path.insert(0, os.path.join(ROOT, "scripts"))
+    from evaluate import train_backend_cfg
+
+    for ff in ("none", "oscillator", "slip"):
+        cfg = train_backend_cfg("go2_jump", {"feedforward": ff, "sim_dt": 0.002}, 3, True)
+        assert cfg.control.feedforward == ff and cfg.sim.dt == 0.002 and cfg.env.num_envs == 3
+
+
 def test_converged_iteration_needs_the_length_to_stay_above_950():
     from legged_srl.utils.curves import converged_iteration
 
@@ -100,27 +111,33 @@ def test_reward_by_state_shares_means_and_clipped_steps():
 
 def test_training_steps_follow_a_run_through_its_resumes(tmp_path):
     """A perf run trained in two --resume sittings: "training steps" come from the joined curve
-    (config.yaml's resumed_from, a path from another machine), not from the last sitting alone."""
+    (config.yaml's resumed_from, a path from another machine), not from the last sitting alone; the
+    first episode's worth of iterations of a resumed sitting (its episodes start at random lengths and
+    log as short ones) does not count, a dip after it does."""
     import yaml
     from torch.utils.tensorboard import SummaryWriter
 
     from legged_srl.utils.curves import resume_chain
     from legged_srl.utils.table import training_steps
 
-    first, second = tmp_path / "2026-01-01_00-00-00_perf_srl_s0", tmp_path / "2026-01-01_01-00-00_perf_srl_s0"
-    for d, lengths, src in ((first, [100, 600, 960], None),
-                            (second, [970, 940, 960, 990], f"/elsewhere/logs/go2_jump/{first.name}/model_2.pt")):
-        w = SummaryWriter(str(d))
-        start = 0 if src is None else 3
-        for i, v in enumerate(lengths):
-            w.add_scalar("Train/mean_episode_length", v, start + i)
-        w.close()
-        (d / "config.yaml").write_text(yaml.safe_dump({"env": {"env": {"num_envs": 10}},
-                                                       "train": {"num_steps_per_env": 2}, "resumed_from": src}))
-    assert resume_chain(str(second)) == [str(first), str(second)]
-    assert resume_chain(str(first)) == [str(first)]
-    assert training_steps(str(second)) == (5 + 1) * 20   # stays > 950 from iteration 5 (the dip at 4)
-    assert training_steps(str(first)) == (2 + 1) * 20
+    # 10 envs x 2 steps per iteration; an episode is 0.04 s / 0.01 s = 4 steps = 2 iterations
+    cfg = {"env": {"env": {"num_envs": 10, "episode_length_s": 0.04}, "control": {"control_dt": 0.01}},
+           "train": {"num_steps_per_env": 2}}
+    for case, resumed, expected in (("dip", [10, 20, 970, 940, 960, 990], 7), ("warmup", [10, 20, 970, 990], 2)):
+        first, second = tmp_path / case / "2026-01-01_00-00-00_perf_srl_s0", tmp_path / case / "2026-01-01_01-00-00_perf_srl_s0"
+        for d, lengths, src in ((first, [100, 600, 960], None),
+                                (second, resumed, f"/elsewhere/logs/go2_jump/{first.name}/model_2.pt")):
+            w = SummaryWriter(str(d))
+            start = 0 if src is None else 3
+            for i, v in enumerate(lengths):
+                w.add_scalar("Train/mean_episode_length", v, start + i)
+            w.close()
+            (d / "config.yaml").write_text(yaml.safe_dump({**cfg, "resumed_from": src}))
+        assert resume_chain(str(second)) == [str(first), str(second)]
+        assert resume_chain(str(first)) == [str(first)]
+        # "dip": 940 at iteration 6, after the warm-up (3, 4), counts; "warmup": > 950 from 2 on
+        assert training_steps(str(second)) == (expected + 1) * 20, case
+        assert training_steps(str(first)) == (2 + 1) * 20
 
 
 def test_parallel_cpu_runs_split_the_cores(monkeypatch):

@@ -228,19 +228,23 @@ def test_play_exports_and_writes_figures_and_video(tmp_path):
         assert r.returncode == 2 and "--video:" in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
 
 
-def test_play_runs_at_the_physics_step_the_run_trained_at(tmp_path):
-    """A run trained with --cfg sim.dt=0.0025 is rolled out and exported at 0.0025 s: the bundle's
-    sim_dt is the step the policy learned, not the task default."""
+def test_play_runs_the_env_the_run_trained_in(tmp_path):
+    """A run trained with --cfg sim.dt=0.0025, --feedforward none and --disable_reward velocity is
+    rolled out and exported in that env: the bundle's sim_dt is the step the policy learned and its
+    feedforward "none" (an RL-only policy run with the task's SLIP feedforward added falls), not the
+    task defaults."""
     import yaml
 
     exp = "test_play_dt"
     r = run("--task", "go2_jump", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
-            "--cfg", "sim.dt=0.0025")
+            "--cfg", "sim.dt=0.0025", "--feedforward", "none", "--disable_reward", "velocity")
     assert r.returncode == 0, r.stderr[-2000:]
     play = [sys.executable, os.path.join(ROOT, "scripts", "play.py"), "--task", "go2_jump", "--experiment_name", exp,
             "--num_envs", "2", "--steps", "5", "--device", "cpu", "--bundle", str(tmp_path / "bundle")]
     r = subprocess.run(play, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]
-    assert "trained at sim.dt 0.0025 s" in r.stdout
+    assert "sim.dt = 0.0025 (task default 0.005)" in r.stdout
+    assert "control.feedforward = none (task default slip)" in r.stdout
+    assert "rewards.disabled = ['velocity'] (task default [])" in r.stdout
     facts = yaml.safe_load((tmp_path / "bundle" / "deploy.yaml").read_text())
-    assert facts["sim_dt"] == 0.0025 and facts["control_dt"] == 0.01
+    assert facts["sim_dt"] == 0.0025 and facts["control_dt"] == 0.01 and facts["feedforward"] == "none"

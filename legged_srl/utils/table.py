@@ -99,12 +99,29 @@ def _run(cmd, what):
 
 def training_steps(run_dir):
     """Env steps until the mean episode length stays > 950 (None: not reached), from the run's log
-    and those of the runs it was resumed from."""
+    and those of the runs it was resumed from.
+
+    Each --resume sitting starts its episodes at random lengths (init_at_random_ep_len) while the
+    runner counts them from 0, so its first episodes log as short ones: the mean episode length
+    drops to ~0 for one episode's worth of iterations after every resume (an X02 run at 970 read 10).
+    Those iterations are left out of the criterion; a fresh run's are below 950 anyway."""
     cfg = run_config(run_dir)
     per_iter = cfg["env"]["env"]["num_envs"] * cfg["train"]["num_steps_per_env"]
-    it, length = read_run(resume_chain(run_dir), require=False)[EPISODE_LENGTH]
-    first = converged_iteration(it, length)
+    warmup = int(np.ceil(cfg["env"]["env"]["episode_length_s"] / cfg["env"]["control"]["control_dt"]
+                         / cfg["train"]["num_steps_per_env"]))
+    chain = resume_chain(run_dir)
+    it, length = read_run(chain, require=False)[EPISODE_LENGTH]
+    starts = [s[0] for s in (read_run([d], require=False)[EPISODE_LENGTH][0] for d in chain[1:]) if s]
+    keep = [i for i, x in enumerate(it) if not any(s <= x < s + warmup for s in starts)]
+    first = converged_iteration([it[i] for i in keep], [length[i] for i in keep])
     return None if first is None else (first + 1) * per_iter
+
+
+def trained_steps(run_dir):
+    """Env steps the run (with the sittings it was resumed from) was trained for, by its log."""
+    cfg = run_config(run_dir)
+    it, _ = read_run(resume_chain(run_dir), require=False)[EPISODE_LENGTH]
+    return (it[-1] + 1) * cfg["env"]["env"]["num_envs"] * cfg["train"]["num_steps_per_env"] if it else 0
 
 
 def zero_policy_bundle(task, out, device="cpu"):
@@ -168,7 +185,7 @@ def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, tr
     train_many(root, task, missing, max_iterations, num_envs, device, parallel, log)
     rows = []
     for label, key, flags, paper in METHODS:
-        steps, runs, summaries = [], [], []
+        steps, trained, runs, summaries = [], [], [], []
         if flags is None:
             # beside the evaluations, not among the runs (where play.py would take it for the latest run)
             bundle = zero_policy_bundle(task, os.path.join(os.path.dirname(log_root), "eval", f"{task}_sliponly_bundle"))
@@ -179,8 +196,9 @@ def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, tr
                 log(f"using {run}")
                 runs.append(run)
                 steps.append(training_steps(run))
+                trained.append(trained_steps(run))
                 summaries.append(sim2sim_summary(export_run(root, task, run, device), task, trials, seed))
-        rows.append({"method": label, "key": key, "runs": runs, "training_steps": steps,
+        rows.append({"method": label, "key": key, "runs": runs, "training_steps": steps, "trained_steps": trained,
                      "success": [s["success"] for s in summaries],
                      "jumps_per_episode": [s["jumps"] for s in summaries],
                      "distance_per_jump": [s["jump_distance_achieved"] for s in summaries],
@@ -200,7 +218,7 @@ def markdown(rows, robot, trials):
         if r["key"] == "sliponly":
             steps = "no training"
         elif s_mean is None:
-            steps = "not reached"
+            steps = "not reached" + (f" in {max(r['trained_steps']) / 1e6:.1f}" if r.get("trained_steps") else "")
         else:
             reached = sum(s is not None for s in r["training_steps"])
             steps = f"{s_mean:.1f} ± {s_spread / 2:.1f}" if n > 1 else f"{s_mean:.1f}"
