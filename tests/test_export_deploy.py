@@ -228,3 +228,25 @@ def test_sim2sim_runs_on_shipped_bundle(task, tmp_path):
     assert len(per_joint) == len(task_registry.get_cfgs(task)[0].asset.joint_names)
     assert all(0.0 < j["mean_frac"] < 1.0 and 0.0 <= j["at_limit"] <= 1.0 for j in per_joint.values())
     assert max(j["at_limit"] for j in per_joint.values()) <= max(m["episodes"]["torque_at_limit"]) + 1e-12
+
+
+@pytest.mark.parametrize("feedforward", ["none", "oscillator"])
+def test_sim2sim_runs_baseline_bundles_with_their_own_feedforward(feedforward, tmp_path):
+    """An RL-only (feedforward none) or w/o-FSM (cosine oscillator) bundle runs in sim2sim with the
+    feedforward it was trained with, which the bundle names."""
+    from legged_srl.slip.oscillator import CosineOscillator
+    from legged_srl.utils.sim2sim import open_runtime, run_sim2sim
+
+    cfg, tcfg = task_registry.get_cfgs("go2_jump")
+    cfg.env.num_envs = 2
+    cfg.control.feedforward = feedforward
+    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+    actor = SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device="cpu").alg.get_policy()
+    out = str(tmp_path)
+    export_bundle(actor, env, "go2_jump", out)
+    runtime = open_runtime(out, task_registry.get_cfgs("go2_jump")[0], 2, 0)
+    assert runtime.meta["feedforward"] == feedforward
+    assert runtime.use_ff == (feedforward != "none")
+    assert isinstance(runtime.ff.gen, CosineOscillator) == (feedforward == "oscillator")
+    metrics, _ = run_sim2sim(runtime, cfg, 2, 0.5, False, 0)
+    assert len(metrics["success"]) == 2 and np.isfinite(metrics["body_pos_err_mean"]).all()
