@@ -19,31 +19,9 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from legged_srl import LOGS_DIR  # noqa: E402
 from legged_srl.utils.cli import ArgumentParser, add_legged_gym_args  # noqa: E402
+from legged_srl.utils.config import trained_settings  # noqa: E402
 from legged_srl.utils.curves import run_config  # noqa: E402
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
-
-
-# what train.py's flags change in the env (--cfg sim.dt=..., --feedforward, --disable_reward) and a
-# rollout or a bundle must keep: a run's config.yaml records them
-TRAINED_SETTINGS = (("sim", "dt"), ("control", "feedforward"), ("rewards", "disabled"))
-
-
-def trained_settings(env_cfg, run_cfg):
-    """Roll out (and export) with the run's own physics step, feedforward and reward terms
-    (run_cfg: its config.yaml), so the rollout is its training env and the bundle says so: an RL-only
-    run (--feedforward none) exported with the task's SLIP feedforward adds a motion it never saw."""
-    trained = run_cfg.get("env") or {}
-    for section, key in TRAINED_SETTINGS:
-        if key not in (trained.get(section) or {}):
-            continue
-        value, default = trained[section][key], getattr(getattr(env_cfg, section), key)
-        if section == "sim":
-            value, default = float(value), float(default)
-        elif isinstance(default, (list, tuple)):
-            value, default = list(value), list(default)
-        if value != default:
-            print(f"note: the run trained with {section}.{key} = {value} (task default {default}); rolling out with it")
-            setattr(getattr(env_cfg, section), key, value)
 
 
 def trained_gains(env, run_dir, run_cfg):
@@ -93,7 +71,7 @@ def main(argv=None):
         env_cfg.domain_rand.enabled = False
     run_dir = os.path.dirname(path)
     run_cfg = run_config(run_dir)
-    trained_settings(env_cfg, run_cfg)
+    trained_settings(env_cfg, run_cfg, "rolling out")
     env = task_registry.get_env_class(args.task)(env_cfg, sim_backend=args.sim, sim_device=device)
     trained_gains(env, run_dir, run_cfg)
     cfg = rsl_rl_cfg(train_cfg)

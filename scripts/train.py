@@ -57,7 +57,8 @@ def main(argv=None):
     import torch
 
     from legged_srl.sim.model import model_facts
-    from legged_srl.utils.config import class_to_dict, plain
+    from legged_srl.utils.config import class_to_dict, plain, trained_settings
+    from legged_srl.utils.curves import run_config
     from legged_srl.utils.ppo import SrlRunner, apply_preset, device_of, check_checkpoint, find_checkpoint, rsl_rl_cfg
 
     world = int(os.getenv("WORLD_SIZE", "1"))
@@ -105,6 +106,12 @@ def main(argv=None):
             check_checkpoint(resume_path)
         except ValueError as e:
             parser.error(str(e))
+        # continue the run's own env (an ablation's feedforward, its reward terms, its physics step)
+        # unless the command line sets them
+        given = {tuple(item.split("=", 1)[0].split(".", 1)) for item in args.cfg if "." in item.split("=", 1)[0]}
+        given |= {("control", "feedforward")} if args.feedforward else set()
+        given |= {("rewards", "disabled")} if args.disable_reward else set()
+        trained_settings(env_cfg, run_config(os.path.dirname(resume_path)), "resuming", keep=given)
 
     env_class = task_registry.get_env_class(args.task)
     t0 = time.time()

@@ -232,7 +232,7 @@ def test_play_runs_the_env_the_run_trained_in(tmp_path):
     """A run trained with --cfg sim.dt=0.0025, --feedforward none and --disable_reward velocity is
     rolled out and exported in that env: the bundle's sim_dt is the step the policy learned and its
     feedforward "none" (an RL-only policy run with the task's SLIP feedforward added falls), not the
-    task defaults."""
+    task defaults; --resume keeps them as well, but those the command line sets."""
     import yaml
 
     exp = "test_play_dt"
@@ -248,3 +248,12 @@ def test_play_runs_the_env_the_run_trained_in(tmp_path):
     assert "rewards.disabled = ['velocity'] (task default [])" in r.stdout
     facts = yaml.safe_load((tmp_path / "bundle" / "deploy.yaml").read_text())
     assert facts["sim_dt"] == 0.0025 and facts["control_dt"] == 0.01 and facts["feedforward"] == "none"
+    # --resume continues that env too, but for what the command line sets (here the physics step)
+    r = run("--task", "go2_jump", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
+            "--resume", "--cfg", "sim.dt=0.005")
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "control.feedforward = none (task default slip); resuming with it" in r.stdout
+    assert "rewards.disabled = ['velocity'] (task default []); resuming with it" in r.stdout
+    resumed = yaml.safe_load(open(os.path.join(runs(exp)[-1], "config.yaml")))["env"]
+    assert resumed["control"]["feedforward"] == "none" and resumed["rewards"]["disabled"] == ["velocity"]
+    assert resumed["sim"]["dt"] == 0.005

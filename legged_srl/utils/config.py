@@ -63,3 +63,27 @@ class BaseConfig:
                 inst = var()
                 setattr(obj, key, inst)
                 BaseConfig._init_members(inst)
+
+
+# what train.py's flags change in the env (--cfg sim.dt=..., --feedforward, --disable_reward) and what
+# a rollout, an export or a resumed run must keep: a run's config.yaml records them
+TRAINED_SETTINGS = (("sim", "dt"), ("control", "feedforward"), ("rewards", "disabled"))
+
+
+def trained_settings(env_cfg, run_cfg, doing, keep=()):
+    """Set env_cfg's TRAINED_SETTINGS to the run's (run_cfg: its config.yaml), but those in ``keep``
+    (given on the command line), with a note for each that differs from the task's: an RL-only run
+    (--feedforward none) rolled out, exported or resumed with the task's SLIP feedforward would get a
+    motion it never trained with."""
+    trained = run_cfg.get("env") or {}
+    for section, key in TRAINED_SETTINGS:
+        if (section, key) in keep or key not in (trained.get(section) or {}):
+            continue
+        value, default = trained[section][key], getattr(getattr(env_cfg, section), key)
+        if section == "sim":
+            value, default = float(value), float(default)
+        elif isinstance(default, (list, tuple)):
+            value, default = list(value), list(default)
+        if value != default:
+            print(f"note: the run trained with {section}.{key} = {value} (task default {default}); {doing} with it")
+            setattr(getattr(env_cfg, section), key, value)
