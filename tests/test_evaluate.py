@@ -71,6 +71,16 @@ def test_performance_table_trains_what_is_missing_then_reuses(tmp_path):
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
     assert r.returncode == 0 and "training go2_jump" not in r.stdout and r.stdout.count("using ") == 4
     assert sorted(os.listdir(logs / "go2_jump")) == runs
+    # each run was exported (and run in sim2sim) with the feedforward it trained with
+    import yaml
+    for key, ff in (("srl", "slip"), ("rlonly", "none"), ("nofsm", "oscillator"), ("novel", "slip")):
+        run_dir = logs / "go2_jump" / next(d for d in runs if d.endswith(f"_perf_{key}_s0"))
+        assert yaml.safe_load((run_dir / "exported" / "deploy.yaml").read_text())["feedforward"] == ff, key
+    # a run without the config.yaml train.py writes: a one-line error naming it
+    os.remove(logs / "go2_jump" / next(d for d in runs if d.endswith("_perf_rlonly_s0")) / "config.yaml")
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
+    assert r.returncode == 2 and "perf_rlonly_s0: no config.yaml from train.py" in r.stderr, r.stderr[-2000:]
+    assert "Traceback" not in r.stderr
 
 
 def test_box_landing_counts_only_robots_that_reach_the_top_and_stay_up():

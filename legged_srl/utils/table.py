@@ -97,6 +97,19 @@ def _run(cmd, what):
         raise RuntimeError(f"{what} failed: {last}")
 
 
+def _steps_cfg(run_dir):
+    """(envs x steps per iteration, iterations per episode) from the run's config.yaml; RuntimeError
+    naming the run if it has none train.py wrote."""
+    cfg = run_config(run_dir)
+    try:
+        env, per_env = cfg["env"], cfg["train"]["num_steps_per_env"]
+        episode = env["env"]["episode_length_s"] / env["control"]["control_dt"]
+        return env["env"]["num_envs"] * per_env, int(np.ceil(episode / per_env))
+    except (KeyError, TypeError, ZeroDivisionError):
+        raise RuntimeError(f"{run_dir}: no config.yaml from train.py (env.env.num_envs, episode_length_s, "
+                           "control.control_dt, train.num_steps_per_env)") from None
+
+
 def training_steps(run_dir):
     """Env steps until the mean episode length stays > 950 (None: not reached), from the run's log
     and those of the runs it was resumed from.
@@ -105,10 +118,7 @@ def training_steps(run_dir):
     runner counts them from 0, so its first episodes log as short ones: the mean episode length
     drops to ~0 for one episode's worth of iterations after every resume (an X02 run at 970 read 10).
     Those iterations are left out of the criterion; a fresh run's are below 950 anyway."""
-    cfg = run_config(run_dir)
-    per_iter = cfg["env"]["env"]["num_envs"] * cfg["train"]["num_steps_per_env"]
-    warmup = int(np.ceil(cfg["env"]["env"]["episode_length_s"] / cfg["env"]["control"]["control_dt"]
-                         / cfg["train"]["num_steps_per_env"]))
+    per_iter, warmup = _steps_cfg(run_dir)
     chain = resume_chain(run_dir)
     it, length = read_run(chain, require=False)[EPISODE_LENGTH]
     starts = [s[0] for s in (read_run([d], require=False)[EPISODE_LENGTH][0] for d in chain[1:]) if s]
@@ -119,9 +129,9 @@ def training_steps(run_dir):
 
 def trained_steps(run_dir):
     """Env steps the run (with the sittings it was resumed from) was trained for, by its log."""
-    cfg = run_config(run_dir)
+    per_iter, _ = _steps_cfg(run_dir)
     it, _ = read_run(resume_chain(run_dir), require=False)[EPISODE_LENGTH]
-    return (it[-1] + 1) * cfg["env"]["env"]["num_envs"] * cfg["train"]["num_steps_per_env"] if it else 0
+    return (it[-1] + 1) * per_iter if it else 0
 
 
 def zero_policy_bundle(task, out, device="cpu"):
