@@ -57,7 +57,7 @@ def main(argv=None):
     import torch
 
     from legged_srl.sim.model import model_facts
-    from legged_srl.utils.config import class_to_dict, plain, trained_settings
+    from legged_srl.utils.config import TRAINED_SETTINGS, class_to_dict, plain, trained_settings
     from legged_srl.utils.curves import run_config
     from legged_srl.utils.ppo import SrlRunner, apply_preset, device_of, check_checkpoint, find_checkpoint, rsl_rl_cfg
 
@@ -106,12 +106,14 @@ def main(argv=None):
             check_checkpoint(resume_path)
         except ValueError as e:
             parser.error(str(e))
-        # continue the run's own env (an ablation's feedforward, its reward terms, its physics step)
-        # unless the command line sets them
+        # continue the run's own env (an ablation's feedforward, its reward terms, its physics step,
+        # DR on or off) unless the command line sets them
         given = {tuple(item.split("=", 1)[0].split(".", 1)) for item in args.cfg if "." in item.split("=", 1)[0]}
         given |= {("control", "feedforward")} if args.feedforward else set()
         given |= {("rewards", "disabled")} if args.disable_reward else set()
-        trained_settings(env_cfg, run_config(os.path.dirname(resume_path)), "resuming", keep=given)
+        given |= {("domain_rand", "enabled")} if args.no_domain_rand else set()
+        trained_settings(env_cfg, run_config(os.path.dirname(resume_path)), "resuming", keep=given,
+                         settings=TRAINED_SETTINGS + (("domain_rand", "enabled"),))
 
     env_class = task_registry.get_env_class(args.task)
     t0 = time.time()

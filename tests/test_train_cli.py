@@ -229,15 +229,15 @@ def test_play_exports_and_writes_figures_and_video(tmp_path):
 
 
 def test_play_runs_the_env_the_run_trained_in(tmp_path):
-    """A run trained with --cfg sim.dt=0.0025, --feedforward none and --disable_reward velocity is
+    """A run trained with --cfg sim.dt=0.0025, --feedforward none and --disable_reward velocity (and no DR) is
     rolled out and exported in that env: the bundle's sim_dt is the step the policy learned and its
     feedforward "none" (an RL-only policy run with the task's SLIP feedforward added falls), not the
-    task defaults; --resume keeps them as well, but those the command line sets."""
+    task defaults; --resume keeps them (and DR off) as well, but those the command line sets."""
     import yaml
 
     exp = "test_play_dt"
     r = run("--task", "go2_jump", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
-            "--cfg", "sim.dt=0.0025", "--feedforward", "none", "--disable_reward", "velocity")
+            "--cfg", "sim.dt=0.0025", "--feedforward", "none", "--disable_reward", "velocity", "--no_domain_rand")
     assert r.returncode == 0, r.stderr[-2000:]
     play = [sys.executable, os.path.join(ROOT, "scripts", "play.py"), "--task", "go2_jump", "--experiment_name", exp,
             "--num_envs", "2", "--steps", "5", "--device", "cpu", "--bundle", str(tmp_path / "bundle")]
@@ -256,4 +256,5 @@ def test_play_runs_the_env_the_run_trained_in(tmp_path):
     assert "rewards.disabled = ['velocity'] (task default []); resuming with it" in r.stdout
     resumed = yaml.safe_load(open(os.path.join(runs(exp)[-1], "config.yaml")))["env"]
     assert resumed["control"]["feedforward"] == "none" and resumed["rewards"]["disabled"] == ["velocity"]
-    assert resumed["sim"]["dt"] == 0.005
+    assert resumed["sim"]["dt"] == 0.005 and resumed["domain_rand"]["enabled"] is False
+    assert "domain_rand.enabled = False (task default True); resuming with it" in r.stdout
