@@ -108,10 +108,10 @@ def main(argv=None):
             parser.error(str(e))
         # continue the run's own env (an ablation's feedforward, its reward terms, its physics step,
         # DR on or off) unless the command line sets them
-        given = {tuple(item.split("=", 1)[0].split(".", 1)) for item in args.cfg if "." in item.split("=", 1)[0]}
-        given |= {("control", "feedforward")} if args.feedforward else set()
-        given |= {("rewards", "disabled")} if args.disable_reward else set()
-        given |= {("domain_rand", "enabled")} if args.no_domain_rand else set()
+        given = {item.split("=", 1)[0] for item in args.cfg}   # checked SECTION.KEY=VALUE (apply_overrides)
+        given |= {"control.feedforward"} if args.feedforward else set()
+        given |= {"rewards.disabled"} if args.disable_reward else set()
+        given |= {"domain_rand.enabled"} if args.no_domain_rand else set()
         trained_settings(env_cfg, run_config(os.path.dirname(resume_path)), "resuming", keep=given,
                          settings=TRAINED_SETTINGS + (("domain_rand", "enabled"),))
 

@@ -128,7 +128,7 @@ def test_training_steps_follow_a_run_through_its_resumes(tmp_path):
     from torch.utils.tensorboard import SummaryWriter
 
     from legged_srl.utils.curves import resume_chain
-    from legged_srl.utils.table import training_steps
+    from legged_srl.utils.table import run_steps
 
     # 10 envs x 2 steps per iteration; an episode is 0.04 s / 0.01 s = 4 steps = 2 iterations
     cfg = {"env": {"env": {"num_envs": 10, "episode_length_s": 0.04}, "control": {"control_dt": 0.01}},
@@ -146,8 +146,9 @@ def test_training_steps_follow_a_run_through_its_resumes(tmp_path):
         assert resume_chain(str(second)) == [str(first), str(second)]
         assert resume_chain(str(first)) == [str(first)]
         # "dip": 940 at iteration 6, after the warm-up (3, 4), counts; "warmup": > 950 from 2 on
-        assert training_steps(str(second)) == (expected + 1) * 20, case
-        assert training_steps(str(first)) == (2 + 1) * 20
+        assert run_steps(str(second))[0] == (expected + 1) * 20, case
+        assert run_steps(str(second))[1] == (3 + len(resumed)) * 20, case   # iterations 0 .. 2 + len(resumed)
+        assert run_steps(str(first))[0] == (2 + 1) * 20
 
 
 def test_parallel_cpu_runs_split_the_cores(monkeypatch):

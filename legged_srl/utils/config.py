@@ -72,12 +72,12 @@ TRAINED_SETTINGS = (("sim", "dt"), ("control", "feedforward"), ("rewards", "disa
 
 def trained_settings(env_cfg, run_cfg, doing, keep=(), settings=TRAINED_SETTINGS):
     """Set env_cfg's ``settings`` to the run's (run_cfg: its config.yaml), but those in ``keep``
-    (given on the command line), with a note for each that differs from the task's: an RL-only run
+    ("section.key" paths given on the command line), with a note for each that differs from the task's: an RL-only run
     (--feedforward none) rolled out, exported or resumed with the task's SLIP feedforward would get a
     motion it never trained with."""
     trained = run_cfg.get("env") or {}
     for section, key in settings:
-        if (section, key) in keep or key not in (trained.get(section) or {}):
+        if f"{section}.{key}" in keep or key not in (trained.get(section) or {}):
             continue
         value, default = trained[section][key], getattr(getattr(env_cfg, section), key)
         if section == "sim":

@@ -5,9 +5,11 @@ EPISODE_LENGTH = "Train/mean_episode_length"
 CONVERGED_LENGTH = 950   # paper §4: converged = mean episode length consistently above 950 of 1000
 
 
-def read_run(dirs, tags=(EPISODE_LENGTH,), require=True):
+def read_run(dirs, tags=(EPISODE_LENGTH,), require=True, starts=None):
     """{tag: ([iteration], [value])} over run dirs continued one after another (--resume). With
-    require, a dir without an episode-length log is an error; else it adds nothing (no episode ended)."""
+    require, a dir without an episode-length log is an error; else it adds nothing (no episode ended).
+    ``starts``, a list, gets each dir's first logged episode-length iteration (None: it has none):
+    where each --resume sitting began."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     out = {tag: ([], []) for tag in tags}
@@ -19,6 +21,8 @@ def read_run(dirs, tags=(EPISODE_LENGTH,), require=True):
         have = set(ea.Tags()["scalars"])
         if require and EPISODE_LENGTH not in have:
             raise ValueError(f"{d!r} has no tensorboard training log ({EPISODE_LENGTH})")
+        if starts is not None:
+            starts.append(ea.Scalars(EPISODE_LENGTH)[0].step if EPISODE_LENGTH in have else None)
         for tag in tags:
             if tag in have:
                 last = out[tag][0][-1] if out[tag][0] else -1

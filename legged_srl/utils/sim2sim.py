@@ -55,20 +55,20 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
     com0 = sens("com_pos")
     runtime.reset(None, com_x=com0[:, 0])
     gen = runtime.ff.gen   # the SLIP FSM, or the cosine oscillator of a w/o-FSM bundle
-    slip_com0 = gen.targets().com_pos
-    rec = EpisodeRecorder(n, runtime.dt, com0[:, [0, 2]] - slip_com0, cfg.termination.max_pitch_deg,
+    t = gen.targets()      # the reference, as of the last update (each step's, from the loop below)
+    rec = EpisodeRecorder(n, runtime.dt, com0[:, [0, 2]] - t.com_pos, cfg.termination.max_pitch_deg,
                           cfg.termination.max_roll_deg)
     step = torch.zeros(n, dtype=torch.long)
     touchdown = np.zeros(n, dtype=bool)
     terrain = cfg.terrain
     box = terrain.box_front_x is not None
-    slip_offset_x = com0[:, 0] - slip_com0[:, 0]
+    slip_offset_x = com0[:, 0] - t.com_pos[:, 0]
     tau_max = runtime.tau_max[runtime.to_robot]
     alive_steps, frac_sum, at_limit = np.zeros(n), np.zeros((n, model.nu)), np.zeros((n, model.nu))
     for _ in range(int(round(seconds / runtime.dt))):
         qpos, qvel = sim.qpos.numpy().astype(np.float64), sim.qvel.numpy().astype(np.float64)
         # box jump: the height where this jump lands, from the known scene (on a robot: perception)
-        land = ground_height(gen.targets().foot_pos[:, 0] + slip_offset_x + gen.command, terrain) if box else None
+        land = ground_height(t.foot_pos[:, 0] + slip_offset_x + gen.command, terrain) if box else None
         target = runtime.step(sens("imu_quat"), sens("imu_gyro"), sens("imu_linvel"), qpos[:, qadr], qvel[:, dadr],
                               touchdown=touchdown, landing_height=land)
         # the PD's torque demand at this update (its first 1 kHz step), against the torque limits

@@ -1,7 +1,7 @@
 """The paper's Table performance on our stack: baselines and ablations trained, then evaluated.
 
 Each method is a set of train.py flags. "Training steps" are env steps until the mean episode
-length stays above 950 (``curves.converged_iteration``) — reported per seed, mean and spread;
+length stays above 950 (``curves.converged_iteration``, through ``run_steps``) — reported per seed, mean and spread;
 "success" is the share of sim2sim trials (plain MuJoCo, DR on, 10 s) without a fall, of the last
 checkpoint. SLIP-only is the feedforward with k_b = 0 (a zero policy, no learning): our stand-in for
 the paper's SLIP-based MPC row, named as what it is. Beside the paper's two columns the table gives
@@ -110,28 +110,21 @@ def _steps_cfg(run_dir):
                            "control.control_dt, train.num_steps_per_env)") from None
 
 
-def training_steps(run_dir):
-    """Env steps until the mean episode length stays > 950 (None: not reached), from the run's log
-    and those of the runs it was resumed from.
+def run_steps(run_dir):
+    """(env steps until the mean episode length stays > 950, None: not reached; env steps trained),
+    from the run's log and those of the runs it was resumed from, read once.
 
     Each --resume sitting starts its episodes at random lengths (init_at_random_ep_len) while the
     runner counts them from 0, so its first episodes log as short ones: the mean episode length
     drops to ~0 for one episode's worth of iterations after every resume (an X02 run at 970 read 10).
     Those iterations are left out of the criterion; a fresh run's are below 950 anyway."""
     per_iter, warmup = _steps_cfg(run_dir)
-    chain = resume_chain(run_dir)
-    it, length = read_run(chain, require=False)[EPISODE_LENGTH]
-    starts = [s[0] for s in (read_run([d], require=False)[EPISODE_LENGTH][0] for d in chain[1:]) if s]
-    keep = [i for i, x in enumerate(it) if not any(s <= x < s + warmup for s in starts)]
+    starts = []
+    it, length = read_run(resume_chain(run_dir), require=False, starts=starts)[EPISODE_LENGTH]
+    resumed = [s for s in starts[1:] if s is not None]
+    keep = [i for i, x in enumerate(it) if not any(s <= x < s + warmup for s in resumed)]
     first = converged_iteration([it[i] for i in keep], [length[i] for i in keep])
-    return None if first is None else (first + 1) * per_iter
-
-
-def trained_steps(run_dir):
-    """Env steps the run (with the sittings it was resumed from) was trained for, by its log."""
-    per_iter, _ = _steps_cfg(run_dir)
-    it, _ = read_run(resume_chain(run_dir), require=False)[EPISODE_LENGTH]
-    return (it[-1] + 1) * per_iter if it else 0
+    return None if first is None else (first + 1) * per_iter, (it[-1] + 1) * per_iter if it else 0
 
 
 def zero_policy_bundle(task, out, device="cpu"):
@@ -205,8 +198,9 @@ def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, tr
                 run = find_run(log_root, run_name(key, seed))
                 log(f"using {run}")
                 runs.append(run)
-                steps.append(training_steps(run))
-                trained.append(trained_steps(run))
+                reached, done = run_steps(run)
+                steps.append(reached)
+                trained.append(done)
                 summaries.append(sim2sim_summary(export_run(root, task, run, device), task, trials, seed))
         rows.append({"method": label, "key": key, "runs": runs, "training_steps": steps, "trained_steps": trained,
                      "success": [s["success"] for s in summaries],
@@ -228,7 +222,7 @@ def markdown(rows, robot, trials):
         if r["key"] == "sliponly":
             steps = "no training"
         elif s_mean is None:
-            steps = "not reached" + (f" in {max(r['trained_steps']) / 1e6:.1f}" if r.get("trained_steps") else "")
+            steps = f"not reached in {max(r['trained_steps']) / 1e6:.1f}"
         else:
             reached = sum(s is not None for s in r["training_steps"])
             steps = f"{s_mean:.1f} ± {s_spread / 2:.1f}" if n > 1 else f"{s_mean:.1f}"
