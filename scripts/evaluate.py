@@ -5,6 +5,7 @@ side by side; write JSON, a Markdown table and the paper's figures (PNG).
     python scripts/evaluate.py --task x02_jump --load_run RUN --trials 200 --out logs/eval/x02
     python scripts/evaluate.py --task go2_jump --trials 5                 # CI smoke run
     python scripts/evaluate.py --table performance --robot go2            # paper Table performance
+    python scripts/evaluate.py --table performance --robot go2 --methods rlonly nofsm   # only those rows
 
 With --table performance it trains what is missing (runs perf_<method>_s<seed> under
 logs/<task>/; existing ones are reused), exports, evaluates in sim2sim and prints our numbers beside
@@ -26,6 +27,7 @@ sys.path.insert(0, ROOT)
 
 from legged_srl import LOGS_DIR  # noqa: E402
 from legged_srl.utils.cli import ArgumentParser, positive  # noqa: E402
+from legged_srl.utils.table import METHOD_KEYS  # noqa: E402
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
 
 # Paper, Table performance (SRL success rates) and Table metrics (X02-lite, one cycle).
@@ -83,6 +85,8 @@ def main(argv=None):
     p.add_argument("--seeds", type=positive(int), default=3, help="with --table: seeds of SRL and RL-only")
     p.add_argument("--max_iterations", type=positive(int), help="with --table: PPO iterations per run (task default)")
     p.add_argument("--num_envs", type=positive(int), help="with --table: envs per training run")
+    p.add_argument("--methods", nargs="+", choices=METHOD_KEYS, metavar="KEY",
+                   help=f"with --table: only these rows ({', '.join(METHOD_KEYS)}; default all)")
     p.add_argument("--parallel", type=positive(int), default=1,
                    help="with --table: training runs at once (one GPU runs several side by side)")
     args = p.parse_args(argv)
@@ -161,7 +165,7 @@ def performance(p, args):
     try:
         rows, md = performance_table(ROOT, os.path.join(LOGS_DIR, train_cfg.runner.experiment_name), args.robot,
                                      args.seeds, args.max_iterations or train_cfg.runner.max_iterations,
-                                     args.num_envs, args.trials, device, parallel=args.parallel)
+                                     args.num_envs, args.trials, device, parallel=args.parallel, methods=args.methods)
     except RuntimeError as e:
         p.error(str(e))
     out = args.out or os.path.join(LOGS_DIR, "eval", f"performance_{args.robot}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}")

@@ -71,6 +71,10 @@ def test_performance_table_trains_what_is_missing_then_reuses(tmp_path):
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
     assert r.returncode == 0 and "training go2_jump" not in r.stdout and r.stdout.count("using ") == 4
     assert sorted(os.listdir(logs / "go2_jump")) == runs
+    # --methods makes only those rows, in table order
+    r = subprocess.run(cmd + ["--methods", "nofsm", "rlonly"], capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
+    assert r.returncode == 0 and r.stdout.count("using ") == 2, r.stderr[-2000:]
+    assert [x["key"] for x in json.loads((out / "performance.json").read_text())["rows"]] == ["rlonly", "nofsm"]
     # each run was exported (and run in sim2sim) with the feedforward it trained with
     import yaml
     for key, ff in (("srl", "slip"), ("rlonly", "none"), ("nofsm", "oscillator"), ("novel", "slip")):

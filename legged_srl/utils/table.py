@@ -178,16 +178,20 @@ def mean_spread(values):
     return float(np.mean(v)), float(np.max(v) - np.min(v)) if len(v) > 1 else 0.0
 
 
+METHOD_KEYS = [m[1] for m in METHODS]
+
+
 def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, trials, device, log=print,
-                      parallel=1):
+                      parallel=1, methods=None):
     """Train what is missing (runs named perf_<method>_s<seed>; ``parallel`` at once), evaluate,
-    return (rows, markdown)."""
+    return (rows, markdown). ``methods``: the keys of the rows to make (default all, in table order)."""
     task = ROBOT_TASKS[robot]
-    missing = [(run_name(key, seed), flags, seed) for _, key, flags, _ in METHODS if flags is not None
+    chosen = [m for m in METHODS if methods is None or m[1] in methods]
+    missing = [(run_name(key, seed), flags, seed) for _, key, flags, _ in chosen if flags is not None
                for seed in method_seeds(key, seeds) if find_run(log_root, run_name(key, seed)) is None]
     train_many(root, task, missing, max_iterations, num_envs, device, parallel, log)
     rows = []
-    for label, key, flags, paper in METHODS:
+    for label, key, flags, paper in chosen:
         steps, trained, runs, summaries = [], [], [], []
         if flags is None:
             # beside the evaluations, not among the runs (where play.py would take it for the latest run)
