@@ -150,8 +150,9 @@ def test_training_steps_follow_a_run_through_its_resumes(tmp_path):
         assert resume_chain(str(second)) == [str(first), str(second)]
         assert resume_chain(str(first)) == [str(first)]
         # "dip": 940 at iteration 6, after the warm-up (3, 4), counts; "warmup": > 950 from 2 on
-        assert run_steps(str(second))[0] == (expected + 1) * 20, case
-        assert run_steps(str(second))[1] == (3 + len(resumed)) * 20, case   # iterations 0 .. 2 + len(resumed)
+        reached, trained = run_steps(str(second))
+        assert reached == (expected + 1) * 20, case
+        assert trained == (3 + len(resumed)) * 20, case   # iterations 0 .. 2 + len(resumed)
         assert run_steps(str(first))[0] == (2 + 1) * 20
 
 

@@ -27,6 +27,7 @@ METHODS = [
     ("w/o FSM (cosine oscillator)", "nofsm", ["--feedforward", "oscillator"], {"x02": (7.5, 0.803), "go2": (3.8, 0.886)}),
     ("w/o velocity reward", "novel", ["--disable_reward", "velocity"], {"x02": (6.2, 0.895), "go2": (1.6, 0.912)}),
 ]
+METHOD_KEYS = [m[1] for m in METHODS]   # the rows, in table order (evaluate.py --methods)
 MULTI_SEED = ("srl", "rlonly")   # >= 3 seeds for these (issue spec), one for each ablation
 
 
@@ -176,9 +177,6 @@ def mean_spread(values):
     if not v:
         return None, None
     return float(np.mean(v)), float(np.max(v) - np.min(v)) if len(v) > 1 else 0.0
-
-
-METHOD_KEYS = [m[1] for m in METHODS]
 
 
 def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, trials, device, log=print,
