@@ -5,6 +5,7 @@ end-to-end PPO env-steps/s (rsl_rl learn loop), per task and number of envs.
     python scripts/benchmark.py --task go2_jump --num_envs 64 --sim mujoco warp --device cpu
     python scripts/benchmark.py --json out.json --ppo_iterations 3
     python scripts/benchmark.py --task go2_jump --num_envs 4096 --breakdown   # + where a PPO iteration goes
+    python scripts/benchmark.py --task go2_jump --num_envs 64 --device cpu --feedforward   # + the SLIP FSM + IK alone
 
 A "physics step" is one MuJoCo step of one world; an env step is one 100 Hz control step of one env
 (``decimation`` physics steps). Timings exclude the first call (kernel compile / graph capture).
@@ -110,6 +111,29 @@ def ppo_breakdown(runner, iterations):
     return {k: v / iterations for k, v in ms.items()}
 
 
+def feedforward_ms(env_cfg, num_envs, device, seconds):
+    """ms per control step of the SLIP FSM + IK alone (``Feedforward.step``), on torch (the env's
+    device) and on numpy (the deploy runtime's backend): the same code on either array library."""
+    import torch
+
+    from legged_srl.slip.feedforward import make_feedforward
+
+    out = {}
+    for backend in ("torch", "numpy"):
+        ff = make_feedforward(env_cfg, num_envs, backend=backend, device=device if backend == "torch" else None)
+        with torch.inference_mode():
+            ff.step(env_cfg.control.control_dt)
+            sync(device)
+            n, t0 = 0, time.perf_counter()
+            while time.perf_counter() - t0 < seconds:
+                for _ in range(10):
+                    ff.step(env_cfg.control.control_dt)
+                n += 10
+            sync(device)
+        out[backend] = 1e3 * (time.perf_counter() - t0) / n
+    return out
+
+
 def backend_ratios(rows):
     """MujocoSim's rate over WarpSim's for each (task, envs) measured on both: the simulator step
     (``sim.step()``: decimation physics steps with the PD, state read back) and the full env step."""
@@ -130,6 +154,8 @@ def main(argv=None):
     p.add_argument("--ppo_iterations", type=int, default=5, help="0 skips the PPO measurement")
     p.add_argument("--breakdown", action="store_true",
                    help="also time each part of a PPO iteration (act, env step, store, returns, update)")
+    p.add_argument("--feedforward", action="store_true",
+                   help="also time the SLIP FSM + IK alone per control step, on torch and on numpy")
     p.add_argument("--json", help="write the results to this file")
     p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a task or PPO config value, as in train.py (e.g. sim.njmax=48)")
@@ -166,6 +192,8 @@ def main(argv=None):
                 row["ppo_env_steps_per_s"] = ppo_rate(runner, args.ppo_iterations) if runner else None
                 if runner and args.breakdown:
                     row["ppo_iteration_ms"] = ppo_breakdown(runner, args.ppo_iterations)
+                if args.feedforward and sim == sims[0]:   # the same on either simulator
+                    row["feedforward_ms"] = feedforward_ms(env_cfg, n, device, args.seconds)
                 rows.append(row)
                 ppo = f"{row['ppo_env_steps_per_s']:>14,.0f}" if row["ppo_env_steps_per_s"] else f"{'-':>14}"
                 print(f"{task:<16}{sim:<8}{n:>6}{row['physics_steps_per_s']:>18,.0f}{row['env_steps_per_s']:>14,.0f}{ppo}",
@@ -179,6 +207,11 @@ def main(argv=None):
             if b:
                 print(f"{r['task']:<16}{r['sim']:<8}{r['num_envs']:>6}" + "".join(f"{b[k]:>10.1f}" for k in BREAKDOWN)
                       + f"{sum(b.values()):>10.1f}")
+    for r in rows:
+        if "feedforward_ms" in r:
+            f = r["feedforward_ms"]
+            print(f"{r['task']} at {r['num_envs']} envs, SLIP FSM + IK alone per control step: "
+                  f"torch ({device}) {f['torch']:.3f} ms, numpy {f['numpy']:.3f} ms")
     ratios = backend_ratios(rows)
     for r in ratios:
         print(f"{r['task']} at {r['num_envs']} envs, MujocoSim / WarpSim: simulator step "

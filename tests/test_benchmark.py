@@ -11,7 +11,7 @@ def test_benchmark_measures_both_cpu_backends_and_the_ppo_breakdown(tmp_path):
     out = tmp_path / "bench.json"
     r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "benchmark.py"), "--task", "go2_jump",
                         "--num_envs", "4", "--sim", "mujoco", "warp", "--device", "cpu", "--seconds", "0.05",
-                        "--ppo_iterations", "1", "--breakdown", "--json", str(out), "--cfg", "sim.nconmax=16"],
+                        "--ppo_iterations", "1", "--breakdown", "--feedforward", "--json", str(out), "--cfg", "sim.nconmax=16"],
                        capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]
     data = json.loads(out.read_text())
@@ -32,6 +32,10 @@ def test_benchmark_measures_both_cpu_backends_and_the_ppo_breakdown(tmp_path):
         learn_ms = 1e3 * steps * row["num_envs"] / row["ppo_env_steps_per_s"]
         assert 0.25 * learn_ms < sum(parts.values()) < 4 * learn_ms
     assert "ms per PPO iteration" in r.stdout
+    # the SLIP FSM + IK alone, once per (task, envs): on torch and on numpy
+    ff = rows["mujoco"]["feedforward_ms"]
+    assert set(ff) == {"torch", "numpy"} and all(v > 0 for v in ff.values())
+    assert "feedforward_ms" not in rows["warp"] and "SLIP FSM + IK alone" in r.stdout
     (ratio,) = data["mujoco_over_warp"]
     assert ratio["task"] == "go2_jump" and ratio["num_envs"] == 4
     assert ratio["physics"] == rows["mujoco"]["physics_steps_per_s"] / rows["warp"]["physics_steps_per_s"]
