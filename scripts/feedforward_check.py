@@ -7,6 +7,9 @@ Plain MuJoCo at the training step, DR off, the joint PD tracking a_ff from the S
 CoM (y), the CoM velocity next to the SLIP's, the trunk's pitch rate and the largest PD error.
 Then the push phase (state 1) summed: the impulses the ground gave and what the SLIP's take-off
 needs. A robot that follows its reference gets a forward impulse near the SLIP's and little moment.
+``--hold_attitude W`` adds an outside torque on the trunk, a critically damped PD toward level with
+natural frequency W rad/s on the whole robot's inertia about its CoM, as an ideal attitude controller
+would: what the legs' push gives when the trunk cannot turn.
 """
 import os
 import sys
@@ -21,7 +24,11 @@ def main(argv=None):
     parser = ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--task", default="go2_jump", help=f"one of {', '.join(task_registry.names())}")
     parser.add_argument("--steps", type=int, default=110, help="control steps (the first jump: ~100)")
+    parser.add_argument("--hold_attitude", type=float, default=0.0, metavar="W",
+                        help="hold the trunk level with an outside PD torque of natural frequency W rad/s (0: off)")
     args = parser.parse_args(argv)
+    if not 0 <= args.hold_attitude <= 50:
+        parser.error(f"--hold_attitude must be in [0, 50] rad/s, got {args.hold_attitude}")
     cfg = task_registry.get_cfgs(args.task, parser)[0]
     import mujoco
     import numpy as np
@@ -42,7 +49,16 @@ def main(argv=None):
     decimation = int(round(dt / m.opt.timestep))
     mass = float(m.body_subtreemass[0])
     f6, push, push_vx = np.zeros(6), np.zeros(3), 0.0
-    print(f"{args.task}: SLIP feedforward alone, plain MuJoCo at {m.opt.timestep} s, DR off, mass {mass:.1f} kg")
+    base, rotvec, rot = int(m.jnt_bodyid[0]), np.zeros(3), np.zeros(9)
+    x0, slip_x0 = float(d.subtree_com[0][0]), float(ff.gen.targets().com_pos[0, 0])
+    inertia = np.zeros((3, 3))   # the whole robot about its CoM, world frame (= base frame when level)
+    for b in range(1, m.nbody):
+        r, R = d.xipos[b] - d.subtree_com[0], d.ximat[b].reshape(3, 3)
+        inertia += R @ np.diag(m.body_inertia[b]) @ R.T + m.body_mass[b] * (r @ r * np.eye(3) - np.outer(r, r))
+    kp, kd = np.diag(inertia) * args.hold_attitude ** 2, np.diag(inertia) * 2 * args.hold_attitude
+    held = f", trunk held level (W {args.hold_attitude:g} rad/s, kp {np.round(kp, 1).tolist()} N m/rad)" \
+        if args.hold_attitude else ""
+    print(f"{args.task}: SLIP feedforward alone, plain MuJoCo at {m.opt.timestep} s, DR off, mass {mass:.1f} kg{held}")
     print(f"{'step':>4} {'state':>5} {'F_x (N)':>8} {'F_z (N)':>8} {'M_y (Nm)':>9} {'v_x robot/SLIP':>15} "
           f"{'v_z robot/SLIP':>15} {'pitch rate':>10} {'PD err (rad)':>12}")
     for k in range(args.steps):
@@ -50,6 +66,11 @@ def main(argv=None):
         d.ctrl[:] = a_ff[0]
         force, moment = np.zeros(3), np.zeros(3)
         for _ in range(decimation):
+            if args.hold_attitude:   # body-frame PD toward level, applied in the world frame
+                mujoco.mju_quat2Vel(rotvec, d.qpos[3:7], 1.0)
+                mujoco.mju_quat2Mat(rot, d.qpos[3:7])
+                tau = -kp * rotvec - kd * d.qvel[3:6]
+                d.xfrc_applied[base, 3:6] = rot.reshape(3, 3) @ tau
             mujoco.mj_step(m, d)
             for i in range(d.ncon):
                 c = d.contact[i]
@@ -67,6 +88,9 @@ def main(argv=None):
                   f"{v[0]:>+7.2f}/{t.com_vel[0, 0]:<+7.2f} {v[2]:>+7.2f}/{t.com_vel[0, 1]:<+7.2f} {d.qvel[4]:>10.2f} {err:>12.2f}")
     print(f"push (state 1): ground impulse x {push[0]:+.2f} N s (the SLIP's take-off v_x {push_vx:+.2f} m/s needs "
           f"{mass * push_vx:+.2f}), z {push[2]:.2f} N s, moment about the CoM {push[1]:+.3f} N m s")
+    print(f"after {args.steps} steps: CoM moved {d.subtree_com[0][0] - x0:+.3f} m forward (the SLIP's "
+          f"{float(t.com_pos[0, 0]) - slip_x0:+.3f} m), CoM height {d.subtree_com[0][2]:.3f} m, "
+          f"trunk pitch {float(np.degrees(2 * np.arcsin(np.clip(d.qpos[5], -1, 1)))):+.1f} deg (approx.)")
     return 0
 
 

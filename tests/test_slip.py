@@ -187,6 +187,27 @@ def test_feedforward_check_reports_the_push(capsys):
     assert needed_x > 0 and impulse_z > 0   # the SLIP pushes forward; the ground carried the push
 
 
+def test_feedforward_check_holding_the_x02_trunk_level_turns_its_push_forward(capsys):
+    """With an ideal attitude controller (an outside torque on the trunk) the X02's feedforward alone
+    travels forward over its first jump and the trunk stays level; free, it pitches and goes backward."""
+    import os
+    import re
+    import sys
+
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts"))
+    import feedforward_check
+
+    moved = {}
+    for w in (0, 20):
+        assert feedforward_check.main(["--task", "x02_jump", "--steps", "110", "--hold_attitude", str(w)]) == 0
+        m = re.search(r"CoM moved ([-+.\d]+) m forward .* trunk pitch ([-+.\d]+) deg", capsys.readouterr().out)
+        moved[w] = (float(m.group(1)), float(m.group(2)))
+    assert abs(moved[20][1]) < 3 and abs(moved[0][1]) > 10
+    assert moved[20][0] > 0.05 and moved[20][0] > moved[0][0] + 0.1
+    with pytest.raises(SystemExit):
+        feedforward_check.main(["--task", "x02_jump", "--hold_attitude", "-1"])
+
+
 @pytest.mark.parametrize("backend", ["numpy", "torch"])
 def test_per_env_stiffness_rows(robot_cfg, backend):
     """k_env (a curriculum's stiffness per env): rows equal to the config reproduce it exactly; a
