@@ -29,17 +29,21 @@ def sync(device):
         torch.cuda.synchronize()
 
 
-def physics_rate(env, seconds):
-    sim = env.sim
-    sim.step()
-    sync(env.device)
+def calls_per_s(fn, seconds, device):
+    """Calls of fn per second over a window of ``seconds`` (after one untimed call: compile, capture)."""
+    fn()
+    sync(device)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
         for _ in range(10):
-            sim.step()
+            fn()
         n += 10
-    sync(env.device)
-    return n * sim.decimation * env.num_envs / (time.perf_counter() - t0)
+    sync(device)
+    return n / (time.perf_counter() - t0)
+
+
+def physics_rate(env, seconds):
+    return calls_per_s(env.sim.step, seconds, env.device) * env.sim.decimation * env.num_envs
 
 
 def env_rate(env, seconds):
@@ -48,15 +52,8 @@ def env_rate(env, seconds):
 
     with torch.inference_mode():
         a = torch.zeros(env.num_envs, env.num_actions, device=env.device)
-        env.step(a)
-        sync(env.device)
-        n, t0 = 0, time.perf_counter()
-        while time.perf_counter() - t0 < seconds:
-            for _ in range(10):
-                env.step(torch.rand_like(a) * 2 - 1)
-            n += 10
-        sync(env.device)
-    return n * env.num_envs / (time.perf_counter() - t0)
+        rate = calls_per_s(lambda: env.step(torch.rand_like(a) * 2 - 1), seconds, env.device)
+    return rate * env.num_envs
 
 
 def make_runner(env, train_cfg):
@@ -122,15 +119,7 @@ def feedforward_ms(env_cfg, num_envs, device, seconds):
     for backend in ("torch", "numpy"):
         ff = make_feedforward(env_cfg, num_envs, backend=backend, device=device if backend == "torch" else None)
         with torch.inference_mode():
-            ff.step(env_cfg.control.control_dt)
-            sync(device)
-            n, t0 = 0, time.perf_counter()
-            while time.perf_counter() - t0 < seconds:
-                for _ in range(10):
-                    ff.step(env_cfg.control.control_dt)
-                n += 10
-            sync(device)
-        out[backend] = 1e3 * (time.perf_counter() - t0) / n
+            out[backend] = 1e3 / calls_per_s(lambda: ff.step(env_cfg.control.control_dt), seconds, device)
     return out
 
 
