@@ -33,6 +33,7 @@ def main(argv=None):
     import mujoco
     import numpy as np
 
+    from legged_srl.obs import quat_to_rpy
     from legged_srl.sim import default_qpos, load_model
     from legged_srl.sim.model import joint_qpos_adr
     from legged_srl.slip.feedforward import make_feedforward
@@ -90,7 +91,7 @@ def main(argv=None):
           f"{mass * push_vx:+.2f}), z {push[2]:.2f} N s, moment about the CoM {push[1]:+.3f} N m s")
     print(f"after {args.steps} steps: CoM moved {d.subtree_com[0][0] - x0:+.3f} m forward (the SLIP's "
           f"{float(t.com_pos[0, 0]) - slip_x0:+.3f} m), CoM height {d.subtree_com[0][2]:.3f} m, "
-          f"trunk pitch {float(np.degrees(2 * np.arcsin(np.clip(d.qpos[5], -1, 1)))):+.1f} deg (approx.)")
+          f"trunk pitch {float(np.degrees(quat_to_rpy(d.qpos[3:7])[1])):+.1f} deg")
     return 0
 
 

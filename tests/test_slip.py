@@ -171,14 +171,20 @@ def test_feedforward_stand_pose_is_default(robot_cfg, kind):
     np.testing.assert_allclose(a_t.numpy(), a_np, atol=1e-4)
 
 
-def test_feedforward_check_reports_the_push(capsys):
+def _feedforward_check():
     import os
-    import re
     import sys
 
     sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts"))
     import feedforward_check
 
+    return feedforward_check
+
+
+def test_feedforward_check_reports_the_push(capsys):
+    import re
+
+    feedforward_check = _feedforward_check()
     assert feedforward_check.main(["--task", "go2_jump", "--steps", "72"]) == 0
     out = capsys.readouterr().out
     m = re.search(r"ground impulse x ([-+.\d]+) N s .* needs ([-+.\d]+)\), z ([-+.\d]+) N s", out)
@@ -190,13 +196,9 @@ def test_feedforward_check_reports_the_push(capsys):
 def test_feedforward_check_holding_the_x02_trunk_level_turns_its_push_forward(capsys):
     """With an ideal attitude controller (an outside torque on the trunk) the X02's feedforward alone
     travels forward over its first jump and the trunk stays level; free, it pitches and goes backward."""
-    import os
     import re
-    import sys
 
-    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts"))
-    import feedforward_check
-
+    feedforward_check = _feedforward_check()
     moved = {}
     for w in (0, 20):
         assert feedforward_check.main(["--task", "x02_jump", "--steps", "110", "--hold_attitude", str(w)]) == 0
