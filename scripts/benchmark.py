@@ -18,7 +18,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from legged_srl.utils.cli import ArgumentParser, apply_overrides  # noqa: E402
+from legged_srl.utils.cli import ArgumentParser, apply_overrides, positive  # noqa: E402
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
 
 
@@ -136,11 +136,11 @@ def backend_ratios(rows):
 def main(argv=None):
     p = ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--task", nargs="+", default=["go2_jump", "x02_jump"])
-    p.add_argument("--num_envs", nargs="+", type=int, default=None)
+    p.add_argument("--num_envs", nargs="+", type=positive(int), default=None)
     p.add_argument("--sim", nargs="+", default=None, choices=("warp", "mujoco"))
     p.add_argument("--device", default=None)
-    p.add_argument("--seconds", type=float, default=3.0, help="timing window per measurement")
-    p.add_argument("--ppo_iterations", type=int, default=5, help="0 skips the PPO measurement")
+    p.add_argument("--seconds", type=positive(float), default=3.0, help="timing window per measurement")
+    p.add_argument("--ppo_iterations", type=positive(int, zero=True), default=5, help="0 skips the PPO measurement")
     p.add_argument("--breakdown", action="store_true",
                    help="also time each part of a PPO iteration (act, env step, store, returns, update)")
     p.add_argument("--feedforward", action="store_true",
@@ -151,10 +151,17 @@ def main(argv=None):
     args = p.parse_args(argv)
     import torch
 
+    from legged_srl.utils.ppo import device_of
+    try:
+        device_of(args.device)
+    except ValueError as e:
+        p.error(str(e))
     cuda = torch.cuda.is_available() and (args.device or "cuda").startswith("cuda")
     device = args.device or ("cuda:0" if cuda else "cpu")
     sims = args.sim or (["warp"] if cuda else ["mujoco", "warp"])
     sizes = args.num_envs or ([1024, 4096, 8192] if cuda else [64])
+    if cuda and "mujoco" in sims:
+        p.error("--sim mujoco runs on the CPU only; add --device cpu, or drop mujoco from --sim")
     for t in args.task:
         task_registry.get_cfgs(t, p)
     import mujoco

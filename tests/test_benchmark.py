@@ -4,6 +4,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -49,3 +51,16 @@ def test_benchmark_bad_cfg_is_a_one_line_error():
                        capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 2
     assert "sim has no key 'no_such_key'" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--num_envs", "0"], "argument --num_envs: '0' must be > 0"),
+    (["--seconds", "-1"], "argument --seconds: '-1' must be > 0"),
+    (["--ppo_iterations", "-2"], "argument --ppo_iterations: '-2' must be >= 0"),
+    (["--device", "tpu"], "--device 'tpu': accepted are cpu, cuda, cuda:N"),
+])
+def test_benchmark_bad_flag_values_are_one_line_errors(flags, message):
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "benchmark.py"), "--task", "go2_jump", *flags],
+                       capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert r.returncode == 2
+    assert message in r.stderr and "Traceback" not in r.stderr
