@@ -100,6 +100,9 @@ def main(argv=None):
     resume_path = None
     if args.resume and args.init_from:
         parser.error("--resume and --init_from: give one (a checkpoint to continue, or a bundle to start from)")
+    if not args.resume and (args.load_run != "-1" or args.checkpoint != -1):
+        parser.error("--load_run/--checkpoint pick the checkpoint to continue: add --resume "
+                     "(or --init_from BUNDLE to start from an exported policy)")
     if args.resume:
         try:
             resume_path = find_checkpoint(log_root, args.load_run, args.checkpoint)

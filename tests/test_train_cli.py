@@ -85,6 +85,8 @@ def test_interrupt_writes_checkpoint(inherited):
     (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--init_from", "no/such/bundle"],
      "no policy.onnx there"),
     (["--task", "go2_jump", "--resume", "--init_from", "deploy/policies/go2_jump"], "--resume and --init_from"),
+    (["--task", "go2_jump", "--load_run", "some_run"], "--load_run/--checkpoint pick the checkpoint to continue: add --resume"),
+    (["--task", "go2_jump", "--checkpoint", "50"], "--load_run/--checkpoint pick the checkpoint to continue: add --resume"),
 ])
 def test_bad_input_one_line_exit_2(args, msg):
     r = run(*args, timeout=120)
