@@ -43,6 +43,7 @@ def train_backend_cfg(task, meta, trials, domain_rand):
     cfg.env.num_envs = trials
     cfg.domain_rand.enabled = domain_rand
     cfg.terrain.box_curriculum = False
+    cfg.assist.attitude_w = 0.0
     cfg.sim.dt = float(meta.get("sim_dt", cfg.sim.dt))
     cfg.control.feedforward = meta.get("feedforward", cfg.control.feedforward)
     return cfg

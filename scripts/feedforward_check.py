@@ -35,7 +35,8 @@ def main(argv=None):
 
     from legged_srl.obs import quat_to_rpy
     from legged_srl.sim import default_qpos, load_model
-    from legged_srl.sim.model import joint_qpos_adr
+    from legged_srl.sim.assist import attitude_hold_torque
+    from legged_srl.sim.model import joint_qpos_adr, whole_body_inertia
     from legged_srl.slip.feedforward import make_feedforward
     from legged_srl.slip.fsm import ACCEL
 
@@ -50,13 +51,10 @@ def main(argv=None):
     decimation = int(round(dt / m.opt.timestep))
     mass = float(m.body_subtreemass[0])
     f6, push, push_vx = np.zeros(6), np.zeros(3), 0.0
-    base, rotvec, rot = int(m.jnt_bodyid[0]), np.zeros(3), np.zeros(9)
+    base = int(m.jnt_bodyid[0])
     x0, slip_x0 = float(d.subtree_com[0][0]), float(ff.gen.targets().com_pos[0, 0])
-    inertia = np.zeros((3, 3))   # the whole robot about its CoM, world frame (= base frame when level)
-    for b in range(1, m.nbody):
-        r, R = d.xipos[b] - d.subtree_com[0], d.ximat[b].reshape(3, 3)
-        inertia += R @ np.diag(m.body_inertia[b]) @ R.T + m.body_mass[b] * (r @ r * np.eye(3) - np.outer(r, r))
-    kp, kd = np.diag(inertia) * args.hold_attitude ** 2, np.diag(inertia) * 2 * args.hold_attitude
+    inertia = np.diag(whole_body_inertia(m, d.qpos))
+    kp = inertia * args.hold_attitude ** 2
     held = f", trunk held level (W {args.hold_attitude:g} rad/s, kp {np.round(kp, 1).tolist()} N m/rad)" \
         if args.hold_attitude else ""
     print(f"{args.task}: SLIP feedforward alone, plain MuJoCo at {m.opt.timestep} s, DR off, mass {mass:.1f} kg{held}")
@@ -67,11 +65,8 @@ def main(argv=None):
         d.ctrl[:] = a_ff[0]
         force, moment = np.zeros(3), np.zeros(3)
         for _ in range(decimation):
-            if args.hold_attitude:   # body-frame PD toward level, applied in the world frame
-                mujoco.mju_quat2Vel(rotvec, d.qpos[3:7], 1.0)
-                mujoco.mju_quat2Mat(rot, d.qpos[3:7])
-                tau = -kp * rotvec - kd * d.qvel[3:6]
-                d.xfrc_applied[base, 3:6] = rot.reshape(3, 3) @ tau
+            if args.hold_attitude:
+                d.xfrc_applied[base, 3:6] = attitude_hold_torque(d.qpos[3:7], d.qvel[3:6], inertia, args.hold_attitude)
             mujoco.mj_step(m, d)
             for i in range(d.ncon):
                 c = d.contact[i]

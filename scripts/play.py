@@ -66,6 +66,7 @@ def main(argv=None):
         p.error(str(e))
     env_cfg.env.num_envs = args.num_envs or 16
     env_cfg.terrain.box_curriculum = False   # the task's full box, not a training level
+    env_cfg.assist.attitude_w = 0.0           # the policy alone, as the bundle will run
     env_cfg.rewards.late_stage_iteration = 0  # the reward table below: the weights a trained policy ends with
     if args.no_domain_rand:
         env_cfg.domain_rand.enabled = False

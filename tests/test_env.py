@@ -1,6 +1,7 @@
 """The jumping env: observation layout, reward signs, terminations, time-outs, NaN handling."""
 import math
 
+import numpy as np
 import pytest
 import torch
 
@@ -414,3 +415,62 @@ def test_captured_step_matches_eager_step_on_the_gpu(task):
     assert envs[2]._graph is not None and not envs[2]._graph_failed
     assert resets >= 5 and parted <= 64 * 120 // 50   # the eager envs themselves part rarely
     assert not torch.allclose(noise[-1], noise[-2])
+
+
+def test_rotation_vector_and_hold_torque_match_mujoco():
+    """The attitude hold's rotation vector is MuJoCo's (mju_quat2Vel) on numpy and torch, and its
+    torque turns a tilted, still trunk back toward level about the tilt's own axis."""
+    import mujoco
+
+    from legged_srl.sim.assist import attitude_hold_torque, quat_to_rotvec
+
+    rng = np.random.default_rng(0)
+    for q in rng.normal(size=(20, 4)):
+        q /= np.linalg.norm(q)
+        ref = np.zeros(3)
+        mujoco.mju_quat2Vel(ref, q, 1.0)
+        assert np.allclose(quat_to_rotvec(q), ref, atol=1e-9)
+        assert np.allclose(quat_to_rotvec(torch.tensor(q)).numpy(), ref, atol=1e-9)
+    pitched = np.array([math.cos(0.1), 0.0, math.sin(0.1), 0.0])   # 0.2 rad nose down
+    tau = attitude_hold_torque(pitched, np.zeros(3), np.array([1.0, 2.0, 3.0]), 10.0)
+    assert tau[1] == pytest.approx(-2.0 * 100 * 0.2) and abs(tau[0]) < 1e-9
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "warp"])
+def test_assist_holds_the_trunk_level_and_fades(backend):
+    """assist.attitude_w: the SLIP feedforward alone (k_b 0) pitches the X02 past 15 deg in its
+    first jump; held at 20 rad/s it stays within 3 deg and its CoM ends >= 0.1 m further forward
+    (scripts/feedforward_check.py --hold_attitude's numbers). The hold fades linearly over
+    assist.decay_iterations and is logged; 0 leaves the step untouched."""
+    runs = {}
+    for w in (0.0, 20.0):
+        cfg, _ = task_registry.get_cfgs("x02_jump")
+        cfg.env.num_envs = 2
+        cfg.domain_rand.enabled = False
+        cfg.init_state.joint_noise = 0.0
+        cfg.control.k_b_deg = {"": 0.0}
+        cfg.assist.attitude_w, cfg.assist.decay_iterations = w, 0
+        env = task_registry.get_env_class("x02_jump")(cfg, sim_backend=backend, sim_device="cpu")
+        pitch = 0.0
+        with torch.inference_mode():
+            for _ in range(110):
+                env.step(torch.zeros(2, env.num_actions))
+                pitch = max(pitch, float(env.pitch.abs().max()))
+        runs[w] = (math.degrees(pitch), float(env.com_pos[:, 0].mean()))
+    assert runs[0.0][0] > 15 and runs[20.0][0] < 3, runs
+    assert runs[20.0][1] > runs[0.0][1] + 0.1, runs
+    cfg, _ = task_registry.get_cfgs("x02_jump")
+    cfg.env.num_envs = 2
+    cfg.assist.attitude_w, cfg.assist.decay_iterations = 10.0, 4
+    env = task_registry.get_env_class("x02_jump")(cfg, sim_backend=backend, sim_device="cpu")
+    env.num_steps_per_env = 2
+    seen = []
+    with torch.inference_mode():
+        for _ in range(10):
+            _, _, _, extras = env.step(torch.zeros(2, env.num_actions))
+            if "log" in extras:
+                seen.append(extras["log"]["/assist/attitude_w"])
+    assert seen == pytest.approx([10.0, 7.5, 5.0, 2.5, 0.0])   # each rollout logs its own iteration's
+    cfg.assist.attitude_w = -1.0
+    with pytest.raises(ValueError, match="assist.attitude_w"):
+        task_registry.get_env_class("x02_jump")(cfg, sim_backend=backend, sim_device="cpu")

@@ -46,6 +46,10 @@ class Sim:
     def reset(self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor): raise NotImplementedError
     def set_qvel(self, env_ids: torch.Tensor, qvel: torch.Tensor): raise NotImplementedError
     def write_field(self, name: str, env_ids: torch.Tensor, values: torch.Tensor): raise NotImplementedError
+    def set_body_torque(self, body: int, torque: torch.Tensor):
+        """(N, 3) world-frame torque applied from outside to body ``body`` (id) in every physics step
+        from now on (MuJoCo's xfrc_applied), until set again."""
+        raise NotImplementedError
 
     # --- masked variants: full (N, ...) values, applied where the (N,) bool mask is set ----------
     # The training step uses these; on the GPU they never read the mask on the host (WarpSim

@@ -13,6 +13,7 @@ from mujoco import rollout
 from .base import GRAVITY_FIELD, Sim, as_index
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+CONTROL_SPEC = int(mujoco.mjtState.mjSTATE_CTRL)
 
 
 class MujocoSim(Sim):
@@ -28,6 +29,7 @@ class MujocoSim(Sim):
         self.nstate = mujoco.mj_stateSize(model, STATE_SPEC)
         self._state = np.zeros((n, self.nstate))
         self._ctrl = np.zeros((n, self.decimation, model.nu))
+        self._control_spec = CONTROL_SPEC
         self._out_state = np.zeros((n, self.decimation, self.nstate))
         self._out_sens = np.zeros((n, self.decimation, model.nsensordata))
         # state layout: time, qpos, qvel, act, ... (mjSTATE_FULLPHYSICS)
@@ -62,10 +64,18 @@ class MujocoSim(Sim):
         return self._t_sens
 
     def set_ctrl(self, ctrl):
-        self._ctrl[:] = ctrl.detach().cpu().double().numpy()[:, None, :]
+        self._ctrl[:, :, :self.model.nu] = ctrl.detach().cpu().double().numpy()[:, None, :]
+
+    def set_body_torque(self, body, torque):
+        # the rollout's control then also carries xfrc_applied (6 per body) after the ctrl
+        if self._control_spec == CONTROL_SPEC:
+            self._control_spec = CONTROL_SPEC | int(mujoco.mjtState.mjSTATE_XFRC_APPLIED)
+            self._ctrl = np.concatenate([self._ctrl, np.zeros(self._ctrl.shape[:2] + (6 * self.model.nbody,))], -1)
+        col = self.model.nu + 6 * int(body) + 3
+        self._ctrl[:, :, col:col + 3] = torque.detach().cpu().double().numpy()[:, None, :]
 
     def step(self):
-        self._rollout.rollout(self.models, self.datas, self._state, self._ctrl, control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
+        self._rollout.rollout(self.models, self.datas, self._state, self._ctrl, control_spec=self._control_spec,
                               nstep=self.decimation, state=self._out_state, sensordata=self._out_sens, skip_checks=True)
         # MuJoCo resets a world whose accelerations blow up (NaN / huge): its clock restarts at 0.
         expected = self._state[:, 0] + self.decimation * self.model.opt.timestep

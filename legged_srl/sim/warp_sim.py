@@ -44,6 +44,7 @@ class WarpSim(Sim):
         self._qpos = wp.to_torch(self.d.qpos)
         self._qvel = wp.to_torch(self.d.qvel)
         self._ctrl = wp.to_torch(self.d.ctrl)
+        self._xfrc = wp.to_torch(self.d.xfrc_applied)   # (N, nbody, 6): force, torque (world frame)
         self._sens = wp.to_torch(self.d.sensordata)
         self._geom_xpos = wp.to_torch(self.d.geom_xpos)
         self._nacon = wp.to_torch(self.d.nacon)
@@ -72,6 +73,9 @@ class WarpSim(Sim):
 
     def set_ctrl(self, ctrl):
         self._ctrl.copy_(ctrl)
+
+    def set_body_torque(self, body, torque):
+        self._xfrc[:, int(body), 3:6].copy_(torque)
 
     # --- stepping -----------------------------------------------------------------------------
     def _physics(self):

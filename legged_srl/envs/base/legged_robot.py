@@ -21,9 +21,10 @@ from tensordict import TensorDict
 
 from ... import obs as obs_decl
 from ...sim import default_qpos, load_model
+from ...sim.assist import attitude_hold_torque
 from ...sim.domain_rand import DomainRandomizer
 from ...sim.factory import make_sim
-from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
+from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains, whole_body_inertia
 from ...slip.feedforward import make_feedforward
 from ...slip.fsm import STATES
 from ...utils.metrics import JumpTracker, feet_down, ground_height, on_box, touched_down
@@ -99,6 +100,14 @@ class LeggedRobot(VecEnv):
         self._vel_err_scale = torch.tensor([float(k) for k in cfg.rewards.velocity_error_scale], device=dev)
         if self._vel_err_scale.shape != (3,):
             raise ValueError(f"rewards.velocity_error_scale is {cfg.rewards.velocity_error_scale!r}; expected 3 numbers (x, y, z)")
+        self._assist_w0, self._assist_decay = float(cfg.assist.attitude_w), int(cfg.assist.decay_iterations)
+        if self._assist_w0 < 0 or self._assist_decay < 0:
+            raise ValueError(f"assist.attitude_w {self._assist_w0} and assist.decay_iterations {self._assist_decay} must be >= 0")
+        if self._assist_w0 > 0:
+            self._assist_body = self.model.body(cfg.asset.base_body).id
+            self._assist_inertia = t(np.diag(whole_body_inertia(self.model, default_qpos(self.model, cfg))).copy())
+        self._assist_w = torch.zeros((), device=dev)   # the hold's natural frequency now (rad/s)
+        self._assist_w_now = 0.0
         self._late = None
         self._set_stage()
         # episode statistics summed on the device over the resets of a rollout, read once per rollout
@@ -238,8 +247,15 @@ class LeggedRobot(VecEnv):
 
     def _set_stage(self):
         """The early / late reward weights (paper Table key_parameters), switched at
-        ``rewards.late_stage_iteration`` PPO iterations; written into a device tensor the step reads."""
-        late = self.common_step_counter // max(1, self.num_steps_per_env) >= self.cfg.rewards.late_stage_iteration
+        ``rewards.late_stage_iteration`` PPO iterations, and the attitude hold's fading strength
+        (``assist``): written into device tensors the step reads."""
+        iteration = self.common_step_counter // max(1, self.num_steps_per_env)
+        if self._assist_w0 > 0:
+            fade = max(0.0, 1.0 - iteration / self._assist_decay) if self._assist_decay else 1.0
+            if self._assist_w_now != self._assist_w0 * fade:   # host copy: no device read per step
+                self._assist_w_now = self._assist_w0 * fade
+                self._assist_w.fill_(self._assist_w_now)
+        late = iteration >= self.cfg.rewards.late_stage_iteration
         if late != self._late:
             self._late = late
             self._w.copy_(torch.tensor([float(self.cfg.rewards.weights[k][1 if late else 0])
@@ -291,6 +307,9 @@ class LeggedRobot(VecEnv):
         self.a_ff = a_ff if self.use_feedforward else self.default_joint_pos.expand_as(a_ff)
         target = torch.clamp(self.a_ff + self.k_b * a_fb, self.joint_lower, self.joint_upper)
         self.sim.set_ctrl(target)
+        if self._assist_w0 > 0:
+            self.sim.set_body_torque(self._assist_body, attitude_hold_torque(
+                self.base_quat, self.ang_vel_base, self._assist_inertia, self._assist_w))
         self.sim.step()
         self.episode_length_buf += 1
         self.episode_steps += 1
@@ -453,6 +472,8 @@ class LeggedRobot(VecEnv):
             v.zero_()
         episodes, jumped = values.pop("episodes"), values.pop("jumped")
         log = {"/episode/nan_resets_total": float(self.nan_resets), "/reward/late_stage": float(self._late)}
+        if self._assist_w0 > 0:
+            log["/assist/attitude_w"] = self._assist_w_now
         for key, v in values.items():
             per_jump = key.startswith("/jump/") and key != "/jump/per_episode"
             if (jumped if per_jump else episodes) > 0:

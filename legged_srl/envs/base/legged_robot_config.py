@@ -74,6 +74,13 @@ class LeggedRobotCfg(BaseConfig):
         start_push_stiffness = None
         start_distance = None
 
+    class assist:
+        # a training curriculum, not in the paper: an outside torque holding the trunk level
+        # (legged_srl/sim/assist.py), fading out; the policy never observes it, play.py, evaluate.py
+        # and sim2sim run without it, and a bundle never carries it
+        attitude_w = 0.0                # rad/s, the hold's natural frequency at iteration 0 (0: off)
+        decay_iterations = 0            # linear to 0 over this many PPO iterations (0: held at attitude_w)
+
     class rewards:
         # r = r_live + w1 r_ori + w2 r_vel + w3 r_syn + w4 r_pos (paper §3.4, eq. total reward)
         k_p, k_y, k_r = 0.1, 0.5, 0.1   # orientation coefficients (paper Table key_parameters)
