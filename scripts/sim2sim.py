@@ -31,6 +31,9 @@ def main(argv=None):
     p.add_argument("--obs_noise", type=positive(float, zero=True), default=0.0, metavar="LEVEL",
                    help="add the training's observation noise times LEVEL (1: as in training; default 0, as a "
                         "robot's runtime)")
+    p.add_argument("--hold_attitude", type=positive(float, zero=True), default=0.0, metavar="W",
+                   help="diagnosis only: hold the trunk level with an outside PD torque of natural frequency W "
+                        "rad/s (legged_srl/sim/assist.py), to see what the policy's own attitude control costs")
     p.add_argument("--json", help="write per-episode metrics and the summary here")
     args = p.parse_args(argv)
     env_cfg, _ = task_registry.get_cfgs(args.task, p)
@@ -47,15 +50,17 @@ def main(argv=None):
     if runtime.meta.get("task") != args.task:
         print(f"note: bundle was trained on {runtime.meta.get('task')!r}, running it on {args.task!r}")
     m, _ = run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed,
-                       physics_dt=args.physics_dt)
+                       physics_dt=args.physics_dt, hold_attitude=args.hold_attitude)
     s = summarize(m)
     dr = "off" if args.no_domain_rand else "on"
     hz = round(1.0 / args.physics_dt)
     noise = f", obs noise x{args.obs_noise:g}" if args.obs_noise else ""
+    noise += f", trunk held level from outside (W {args.hold_attitude:g} rad/s)" if args.hold_attitude else ""
     print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s, plain MuJoCo {hz} Hz, DR {dr}{noise}"))
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand, "obs_noise": args.obs_noise,
+                       "hold_attitude": args.hold_attitude,
                        "summary": s, "episodes": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in m.items()
                                                 if not isinstance(v, dict)}},
                       f, indent=1)

@@ -230,6 +230,24 @@ def test_sim2sim_runs_on_shipped_bundle(task, tmp_path):
     assert max(j["at_limit"] for j in per_joint.values()) <= max(m["episodes"]["torque_at_limit"]) + 1e-12
 
 
+def test_sim2sim_hold_attitude_shows_what_the_x02_policy_loses_to_pitch():
+    """--hold_attitude W (a diagnosis): with its trunk held level from outside the shipped X02
+    policy jumps further and tracks the SLIP's forward velocity closer than on its own, and the
+    table says the trunk was held."""
+    from legged_srl.utils.sim2sim import open_runtime, run_sim2sim, summarize
+
+    cfg = task_registry.get_cfgs("x02_jump")[0]
+    out = {}
+    for w in (0.0, 10.0):
+        rt = open_runtime(os.path.join(ROOT, "deploy", "policies", "x02_jump"), cfg, 4, 0)
+        out[w] = summarize(run_sim2sim(rt, cfg, 4, seconds=4.0, hold_attitude=w)[0])
+    assert out[10.0]["jump_distance_achieved"] > out[0.0]["jump_distance_achieved"] + 0.03, out
+    assert abs(out[10.0]["vel_track_err_pct"]) < abs(out[0.0]["vel_track_err_pct"]) - 10, out
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "x02_jump", "--episodes", "1",
+                        "--seconds", "1", "--hold_attitude", "10"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0 and "trunk held level from outside (W 10 rad/s)" in r.stdout, r.stderr[-1500:]
+
+
 @pytest.mark.parametrize("feedforward", ["none", "oscillator"])
 def test_sim2sim_runs_baseline_bundles_with_their_own_feedforward(feedforward, tmp_path):
     """An RL-only (feedforward none) or w/o-FSM (cosine oscillator) bundle runs in sim2sim with the

@@ -14,8 +14,9 @@ import torch
 
 from .. import obs as obs_decl
 from ..sim import default_qpos, load_model
+from ..sim.assist import attitude_hold_torque
 from ..sim.domain_rand import DomainRandomizer
-from ..sim.model import foot_contact_heights, joint_qpos_adr, set_pd_gains
+from ..sim.model import foot_contact_heights, joint_qpos_adr, set_pd_gains, whole_body_inertia
 from ..sim.mujoco_sim import MujocoSim
 from .metrics import EpisodeRecorder, feet_down, ground_height, on_box, touched_down
 
@@ -34,8 +35,11 @@ def open_runtime(bundle, cfg, num_robots, seed=0):
     return SrlRuntime(bundle, joint_names=names, robot=cfg.asset.scene.split("/")[0], num_robots=num_robots, seed=seed)
 
 
-def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None, physics_dt=PHYSICS_DT):
-    """Roll out ``episodes`` robots in parallel; return (per-episode metrics, recorder with a trace)."""
+def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None, physics_dt=PHYSICS_DT,
+                hold_attitude=0.0):
+    """Roll out ``episodes`` robots in parallel; return (per-episode metrics, recorder with a trace).
+    hold_attitude: W rad/s of an outside torque holding the trunk level (``sim/assist.py``; a
+    diagnosis of what the policy's own attitude control costs, never a deployment setting)."""
     model = load_model(cfg)
     model.opt.timestep = physics_dt
     set_pd_gains(model, runtime.meta)  # the robot runs the bundle's own PD
@@ -47,6 +51,8 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         dr.cfg.enabled = False
     dr.sample(torch.arange(n))
     q0 = torch.as_tensor(default_qpos(model, cfg), dtype=torch.float32).repeat(n, 1)
+    if hold_attitude:
+        base, inertia = model.body(cfg.asset.base_body).id, np.diag(whole_body_inertia(model, default_qpos(model, cfg)))
     sim.reset(None, q0, torch.zeros(n, model.nv))
     qadr, dadr = joint_qpos_adr(model)
     feet = [f"{s}_pos" for s in cfg.asset.foot_sites]
@@ -74,6 +80,8 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         # the PD's torque demand at this update (its first 1 kHz step), against the torque limits
         frac = np.abs(runtime.torques(target, qpos[:, qadr], qvel[:, dadr], clamp=False)) / tau_max
         sim.set_ctrl(torch.as_tensor(target))
+        if hold_attitude:
+            sim.set_body_torque(base, torch.as_tensor(attitude_hold_torque(qpos[:, 3:7], qvel[:, 3:6], inertia, hold_attitude)))
         sim.step()
         step += 1
         dr.step(step)
