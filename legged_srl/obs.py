@@ -66,8 +66,7 @@ def quat_rotate_inverse(q, v):
 def quat_rotate(q, v):
     """Rotate vectors v (..., 3) of the frame of quaternions q (..., 4) into the world."""
     xp = namespace(q)
-    conj = xp.concatenate([q[..., :1], -q[..., 1:]], -1) if xp is np else xp.cat([q[..., :1], -q[..., 1:]], -1)
-    return quat_rotate_inverse(conj, v)
+    return quat_rotate_inverse(xp.concatenate([q[..., :1], -q[..., 1:]], -1), v)
 
 
 def term_values(quat, lin_vel_base, ang_vel_base, q, dq, a_ff):

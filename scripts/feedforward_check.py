@@ -35,8 +35,8 @@ def main(argv=None):
 
     from legged_srl.obs import quat_to_rpy
     from legged_srl.sim import default_qpos, load_model
-    from legged_srl.sim.assist import attitude_hold_torque
-    from legged_srl.sim.model import joint_qpos_adr, whole_body_inertia
+    from legged_srl.sim.assist import attitude_hold_torque, hold_inertia
+    from legged_srl.sim.model import joint_qpos_adr
     from legged_srl.slip.feedforward import make_feedforward
     from legged_srl.slip.fsm import ACCEL
 
@@ -53,7 +53,7 @@ def main(argv=None):
     f6, push, push_vx = np.zeros(6), np.zeros(3), 0.0
     base = int(m.jnt_bodyid[0])
     x0, slip_x0 = float(d.subtree_com[0][0]), float(ff.gen.targets().com_pos[0, 0])
-    inertia = np.diag(whole_body_inertia(m, d.qpos))
+    inertia = hold_inertia(m, cfg)
     kp = inertia * args.hold_attitude ** 2
     held = f", trunk held level (W {args.hold_attitude:g} rad/s, kp {np.round(kp, 1).tolist()} N m/rad)" \
         if args.hold_attitude else ""

@@ -75,19 +75,6 @@ def set_pd_gains(model, facts):
         model.actuator_forcerange[a] = (-tau, tau)
 
 
-def whole_body_inertia(model, qpos):
-    """(3, 3) inertia of the whole robot about its CoM at ``qpos``, in the world frame (= the base
-    frame when the base is level)."""
-    d = mujoco.MjData(model)
-    d.qpos[:] = qpos
-    mujoco.mj_forward(model, d)
-    inertia = np.zeros((3, 3))
-    for b in range(1, model.nbody):
-        r, rot = d.xipos[b] - d.subtree_com[0], d.ximat[b].reshape(3, 3)
-        inertia += rot @ np.diag(model.body_inertia[b]) @ rot.T + model.body_mass[b] * (r @ r * np.eye(3) - np.outer(r, r))
-    return inertia
-
-
 def foot_contact_heights(model, foot_sites):
     """Per foot site: its height above the ground when the foot rests on it (sphere radius, or 0
     for a sole site)."""

@@ -14,9 +14,9 @@ import torch
 
 from .. import obs as obs_decl
 from ..sim import default_qpos, load_model
-from ..sim.assist import attitude_hold_torque
+from ..sim.assist import attitude_hold_torque, hold_inertia
 from ..sim.domain_rand import DomainRandomizer
-from ..sim.model import foot_contact_heights, joint_qpos_adr, set_pd_gains, whole_body_inertia
+from ..sim.model import foot_contact_heights, joint_qpos_adr, set_pd_gains
 from ..sim.mujoco_sim import MujocoSim
 from .metrics import EpisodeRecorder, feet_down, ground_height, on_box, touched_down
 
@@ -52,7 +52,7 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
     dr.sample(torch.arange(n))
     q0 = torch.as_tensor(default_qpos(model, cfg), dtype=torch.float32).repeat(n, 1)
     if hold_attitude:
-        base, inertia = model.body(cfg.asset.base_body).id, np.diag(whole_body_inertia(model, default_qpos(model, cfg)))
+        base, inertia = model.body(cfg.asset.base_body).id, hold_inertia(model, cfg)
     sim.reset(None, q0, torch.zeros(n, model.nv))
     qadr, dadr = joint_qpos_adr(model)
     feet = [f"{s}_pos" for s in cfg.asset.foot_sites]

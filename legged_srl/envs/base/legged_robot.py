@@ -21,10 +21,10 @@ from tensordict import TensorDict
 
 from ... import obs as obs_decl
 from ...sim import default_qpos, load_model
-from ...sim.assist import attitude_hold_torque
+from ...sim.assist import attitude_hold_torque, hold_inertia
 from ...sim.domain_rand import DomainRandomizer
 from ...sim.factory import make_sim
-from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains, whole_body_inertia
+from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
 from ...slip.feedforward import make_feedforward
 from ...slip.fsm import STATES
 from ...utils.metrics import JumpTracker, feet_down, ground_height, on_box, touched_down
@@ -105,7 +105,7 @@ class LeggedRobot(VecEnv):
             raise ValueError(f"assist.attitude_w {self._assist_w0} and assist.decay_iterations {self._assist_decay} must be >= 0")
         if self._assist_w0 > 0:
             self._assist_body = self.model.body(cfg.asset.base_body).id
-            self._assist_inertia = t(np.diag(whole_body_inertia(self.model, default_qpos(self.model, cfg))).copy())
+            self._assist_inertia = t(hold_inertia(self.model, cfg))
         self._assist_w = torch.zeros((), device=dev)   # the hold's natural frequency now (rad/s)
         self._assist_w_now = 0.0
         self._late = None
