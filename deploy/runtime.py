@@ -18,6 +18,7 @@ import numpy as np
 from legged_srl import obs as obs_decl
 from legged_srl.ik import make_ik
 from legged_srl.slip import CosineOscillator, Feedforward, SlipFSM
+from legged_srl.slip.feedforward import attitude_servo
 
 META_KEY = "legged_srl"
 
@@ -81,6 +82,10 @@ class SrlRuntime:
             self.ff = self._feedforward(m, seed)
         except (ValueError, KeyError) as e:
             raise BundleError(f"bundle's SLIP/IK parameters are unusable: {e}")
+        servo = m.get("attitude_servo")   # absent in bundles older than the option: off
+        self.servo = None if not servo else (np.asarray(servo["gains"], dtype=np.float64), list(servo["states"]))
+        if self.servo is not None and self.servo[0].shape != (self.n, 2):
+            raise BundleError(f"bundle's attitude_servo gains have shape {self.servo[0].shape}, expected ({self.n}, 2)")
         self.damping = np.zeros(self.num, dtype=bool)
         self.last_obs = None
         # sim2sim only (0 on a robot): uniform noise on the observation, this times the declaration's
@@ -138,6 +143,8 @@ class SrlRuntime:
         _, a_ff = self.ff.step(self.dt)
         if not self.use_ff:
             a_ff = np.tile(self.default, (self.num, 1))
+        elif self.servo is not None:
+            a_ff = a_ff + attitude_servo(quat, gyro, self.ff.gen.state, *self.servo)
         values = obs_decl.term_values(quat, lin_vel, gyro, q, dq, a_ff)
         noise = None
         if self.obs_noise_level:

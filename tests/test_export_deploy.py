@@ -19,9 +19,11 @@ from legged_srl.utils.task_registry import task_registry
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def make(task, n=4):
+def make(task, n=4, servo=None):
     cfg, tcfg = task_registry.get_cfgs(task)
     cfg.env.num_envs = n
+    if servo:
+        cfg.control.attitude_servo, cfg.control.attitude_servo_states = servo
     cfg.domain_rand.enabled = False
     cfg.init_state.joint_noise = 0.0
     env = task_registry.get_env_class(task)(cfg, sim_backend="mujoco", sim_device="cpu")
@@ -105,6 +107,52 @@ def test_runtime_observation_equals_env(bundle):
         for t in obs_decl.declaration(env.num_actions):
             sl = slice(t["start"], t["start"] + t["size"])
             np.testing.assert_allclose(rt.last_obs[:, sl], ref[:, sl], atol=2e-4, rtol=0, err_msg=f"{t['name']} at step {k}")
+
+
+def test_attitude_servo_same_in_env_and_runtime(tmp_path):
+    """control.attitude_servo: the runtime adds to a_ff what the env adds, from the same state."""
+    from legged_srl.slip.feedforward import attitude_servo
+
+    env, actor = make("x02_jump", servo=({"ankle_pitch": [2.0, 0.05], "hip_pitch": [-0.5, 0.0]}, [-1, 0, 1]))
+    export_bundle(actor, env, "x02_jump", str(tmp_path))
+    meta = load_metadata(os.path.join(tmp_path, "policy.onnx"))
+    names = meta["joint_names"]
+    assert meta["attitude_servo"]["states"] == [-1, 0, 1]
+    assert [g for g, nm in zip(meta["attitude_servo"]["gains"], names) if "knee" in nm] == [[0.0, 0.0]] * 2
+    assert [g for g, nm in zip(meta["attitude_servo"]["gains"], names) if "ankle_pitch" in nm] == [[2.0, 0.05]] * 2
+    n = env.num_envs
+    env.reset_idx(torch.arange(n))
+    env._update_state()
+    rt = SrlRuntime(str(tmp_path), joint_names=list(env.cfg.asset.joint_names), num_robots=n)
+    rt.reset(None, com_x=env.sim.sensor("com_pos")[:, 0].double().numpy())
+    biggest = 0.0
+    for k in range(40):
+        state = [x.double().numpy() for x in (env.base_quat, env.ang_vel_base, env.lin_vel_base, env.q, env.dq)]
+        rt.step(*state)
+        env.step(torch.zeros(n, env.num_actions))
+        a_ff_rt = rt.last_obs[:, obs_decl.declaration(env.num_actions)[4]["start"]:][:, :env.num_actions] + state[3]
+        np.testing.assert_allclose(a_ff_rt, env.a_ff.double().numpy(), atol=2e-4, rtol=0, err_msg=f"step {k}")
+        off = attitude_servo(state[0], state[1], rt.ff.gen.state, *rt.servo)
+        biggest = max(biggest, float(np.abs(off).max()))
+    assert biggest > 1e-3   # the servo acted
+
+
+def test_attitude_servo_gains_and_states():
+    from legged_srl.slip.feedforward import attitude_servo, servo_gains
+
+    names = ["l_hip_pitch", "l_knee", "l_ankle_pitch"]
+    assert servo_gains(names, {}) is None
+    assert servo_gains(names, {"pitch": [1, 0], "ankle_pitch": [2, 0.1]}) == [[1, 0], [0, 0], [2, 0.1]]
+    gains = np.array(servo_gains(names, {"ankle_pitch": [2, 0.1]}))
+    half = np.sin(0.1 / 2)   # 0.1 rad of pitch about +y
+    quat = np.array([[np.cos(0.05), 0, half, 0]] * 3)
+    gyro = np.array([[0, 0.5, 0]] * 3)
+    state = np.array([1, 2, 0])
+    off = attitude_servo(quat, gyro, state, gains, [1, 0])
+    np.testing.assert_allclose(off[:, 2], [2 * 0.1 + 0.1 * 0.5, 0, 2 * 0.1 + 0.1 * 0.5], atol=1e-9)
+    assert not off[:, :2].any()
+    t = attitude_servo(*(torch.as_tensor(x) for x in (quat, gyro, state, gains)), [1, 0])
+    np.testing.assert_allclose(t.numpy(), off, atol=1e-12)
 
 
 def test_runtime_observation_noise_is_off_unless_asked(bundle):
@@ -246,6 +294,27 @@ def test_sim2sim_hold_attitude_shows_what_the_x02_policy_loses_to_pitch():
     r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "x02_jump", "--episodes", "1",
                         "--seconds", "1", "--hold_attitude", "10"], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0 and "trunk held level from outside (W 10 rad/s)" in r.stdout, r.stderr[-1500:]
+
+
+def test_sim2sim_attitude_servo_lengthens_the_x02_jump():
+    """--attitude_servo ankle_pitch=2,0.05: the shipped X02 policy with an ankle servo on the trunk pitch in
+    the push jumps further than without (docs/experiments.md: -2.3 % against -28.7 % over 200 episodes);
+    a malformed or unmatched value is refused in one line."""
+    from legged_srl.utils.sim2sim import open_runtime, run_sim2sim, summarize
+
+    cfg = task_registry.get_cfgs("x02_jump")[0]
+    out = {}
+    for servo in (False, True):
+        rt = open_runtime(os.path.join(ROOT, "deploy", "policies", "x02_jump"), cfg, 8, 0)
+        assert rt.servo is None   # the shipped bundle predates the option
+        if servo:
+            rt.servo = (np.array([[2.0, 0.05] if "ankle_pitch" in n else [0.0, 0.0] for n in rt.meta["joint_names"]]), [1])
+        out[servo] = summarize(run_sim2sim(rt, cfg, 8, seconds=4.0)[0])
+    assert out[True]["jump_distance_achieved"] > out[False]["jump_distance_achieved"] + 0.02, out
+    for bad, says in (("ankle_pitch=2", "expected JOINT=KP,KD"), ("toe=1,0", "match no joint")):
+        r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "x02_jump", "--episodes", "1",
+                            "--attitude_servo", bad], capture_output=True, text=True, timeout=300, cwd=ROOT)
+        assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr[-1500:]
 
 
 @pytest.mark.parametrize("feedforward", ["none", "oscillator"])

@@ -239,7 +239,8 @@ def test_play_runs_the_env_the_run_trained_in(tmp_path):
 
     exp = "test_play_dt"
     r = run("--task", "go2_jump", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
-            "--cfg", "sim.dt=0.0025", "--feedforward", "none", "--disable_reward", "velocity", "--no_domain_rand")
+            "--cfg", "sim.dt=0.0025", "--feedforward", "none", "--disable_reward", "velocity", "--no_domain_rand",
+            "--cfg", "control.attitude_servo={calf: [0.5, 0.0]}")
     assert r.returncode == 0, r.stderr[-2000:]
     play = [sys.executable, os.path.join(ROOT, "scripts", "play.py"), "--task", "go2_jump", "--experiment_name", exp,
             "--num_envs", "2", "--steps", "5", "--device", "cpu", "--bundle", str(tmp_path / "bundle")]
@@ -250,6 +251,8 @@ def test_play_runs_the_env_the_run_trained_in(tmp_path):
     assert "rewards.disabled = ['velocity'] (task default [])" in r.stdout
     facts = yaml.safe_load((tmp_path / "bundle" / "deploy.yaml").read_text())
     assert facts["sim_dt"] == 0.0025 and facts["control_dt"] == 0.01 and facts["feedforward"] == "none"
+    assert "control.attitude_servo = {'calf': [0.5, 0.0]} (task default {})" in r.stdout
+    assert [g for g, nm in zip(facts["attitude_servo"]["gains"], facts["joint_names"]) if "calf" in nm] == [[0.5, 0.0]] * 4
     # --resume continues that env too, but for what the command line sets (here the physics step)
     r = run("--task", "go2_jump", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
             "--resume", "--cfg", "sim.dt=0.005")

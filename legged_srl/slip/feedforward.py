@@ -76,3 +76,30 @@ def make_feedforward(cfg, num_envs, backend="torch", device=None, seed=0, calibr
     ik = make_ik(cfg.ik)
     nominal = ik.forward(default[np.array(index)])
     return Feedforward(gen, ik, nominal, index, default)
+
+
+def servo_gains(joint_names, gains_by_name):
+    """(n_joints, 2) [kp, kd] per joint from control.attitude_servo (joint-name substring -> [kp, kd]; the
+    longest matching key wins, unmatched joints get 0), or None when the servo is off (empty mapping)."""
+    if not gains_by_name:
+        return None
+    rows = []
+    for joint in joint_names:
+        keys = sorted((k for k in gains_by_name if k in joint), key=len, reverse=True)
+        kp, kd = (gains_by_name[keys[0]] if keys else (0.0, 0.0))
+        rows.append([float(kp), float(kd)])
+    return rows
+
+
+def attitude_servo(quat, gyro, state, gains, states):
+    """Joint-target offsets (N, n_joints) from the trunk's pitch: gains (n_joints, 2) = [rad/rad, rad/(rad/s)]
+    on the pitch of ``quat`` and the body pitch rate ``gyro[:, 1]``, in the SLIP states ``states`` only.
+    Not in the paper (off by default): an ankle strategy for the X02's push (docs/experiments.md)."""
+    from ..obs import quat_to_rpy
+
+    xp = namespace(quat)
+    _, pitch, _ = quat_to_rpy(quat)
+    on = 0 * pitch
+    for s in states:
+        on = on + xp.where(state == int(s), 1.0 + 0 * pitch, 0 * pitch)
+    return on[:, None] * (gains[:, 0] * pitch[:, None] + gains[:, 1] * gyro[:, 1:2])

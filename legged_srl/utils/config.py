@@ -67,7 +67,8 @@ class BaseConfig:
 
 # what train.py's flags change in the env (--cfg sim.dt=..., --feedforward, --disable_reward) and what
 # a rollout, an export or a resumed run must keep: a run's config.yaml records them
-TRAINED_SETTINGS = (("sim", "dt"), ("control", "feedforward"), ("rewards", "disabled"))
+TRAINED_SETTINGS = (("sim", "dt"), ("control", "feedforward"), ("control", "attitude_servo"),
+                    ("control", "attitude_servo_states"), ("rewards", "disabled"))
 
 
 def trained_settings(env_cfg, run_cfg, doing, keep=(), settings=TRAINED_SETTINGS):

@@ -8,6 +8,7 @@ import torch
 
 from .. import obs as obs_decl
 from ..sim.model import model_facts
+from ..slip.feedforward import servo_gains
 from .config import class_to_dict, plain
 
 BUNDLE_VERSION = 1
@@ -46,6 +47,9 @@ def bundle_facts(env, task):
         "sim_dt": float(cfg.sim.dt),
         "feedforward": cfg.control.feedforward,
         "resync_touchdown": bool(cfg.control.resync_touchdown),
+        # [kp, kd] per joint in joint_names' order and the SLIP states it acts in; None: off
+        "attitude_servo": None if env._servo is None else {
+            "gains": servo_gains(cfg.asset.joint_names, cfg.control.attitude_servo), "states": list(env._servo[1])},
         "jump_distance": [float(v) for v in cfg.commands.jump_distance],
         "observation": obs_decl.declaration(env.num_actions),
         "obs_dim": env.n_obs,

@@ -25,7 +25,7 @@ from ...sim.assist import attitude_hold_torque, hold_inertia
 from ...sim.domain_rand import DomainRandomizer
 from ...sim.factory import make_sim
 from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
-from ...slip.feedforward import make_feedforward
+from ...slip.feedforward import attitude_servo, make_feedforward, servo_gains
 from ...slip.fsm import STATES
 from ...utils.metrics import JumpTracker, feet_down, ground_height, on_box, touched_down
 from ...utils.xp import Arrays
@@ -67,6 +67,8 @@ class LeggedRobot(VecEnv):
         kind = cfg.control.feedforward
         self.use_feedforward = kind != "none"
         self.ff = make_feedforward(cfg, n, backend="torch", device=dev, seed=seed)
+        gains = servo_gains(cfg.asset.joint_names, cfg.control.attitude_servo)
+        self._servo = None if gains is None else (t(gains), [int(v) for v in cfg.control.attitude_servo_states])
         self.dr = DomainRandomizer(cfg.domain_rand, self.sim, self.model.body(cfg.asset.base_body).id, self.dt, seed)
         self.arr = Arrays("torch", dev)
         self.jump = JumpTracker(n, self.arr)
@@ -305,6 +307,8 @@ class LeggedRobot(VecEnv):
             gen.landing_height = self.ground_height(gen.p_f[:, 0] + self.slip_offset[:, 0] + gen.command)
         self.targets, a_ff = self.ff.step(self.dt)
         self.a_ff = a_ff if self.use_feedforward else self.default_joint_pos.expand_as(a_ff)
+        if self._servo is not None and self.use_feedforward:
+            self.a_ff = self.a_ff + attitude_servo(self.base_quat, self.ang_vel_base, self.ff.gen.state, *self._servo)
         target = torch.clamp(self.a_ff + self.k_b * a_fb, self.joint_lower, self.joint_upper)
         self.sim.set_ctrl(target)
         if self._assist_w0 > 0:

@@ -30,6 +30,10 @@ class LeggedRobotCfg(BaseConfig):
         k_b_deg = {}                    # joint-name substring -> k_b (paper Table key_parameters), degrees
         feedforward = "slip"            # slip | oscillator | none  (none: RL-only PPO baseline)
         resync_touchdown = True         # the SLIP's flight ends when the robot lands (DESIGN §3)
+        # not in the paper, off ({}): joint-name substring -> [kp, kd], added to a_ff as kp * pitch + kd *
+        # pitch rate in the SLIP states attitude_servo_states (slip/feedforward.py: attitude_servo)
+        attitude_servo = {}
+        attitude_servo_states = [1]     # the push
 
     class commands:
         jump_distance = (0.2, 0.2)      # m per jump, U[lo, hi] sampled at each jump
