@@ -86,7 +86,7 @@ def main(argv=None):
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand, "obs_noise": args.obs_noise,
-                       "hold_attitude": args.hold_attitude,
+                       "hold_attitude": args.hold_attitude, "attitude_servo": dict(args.attitude_servo or []),
                        "summary": s, "episodes": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in m.items()
                                                 if not isinstance(v, dict)}},
                       f, indent=1)
