@@ -7,6 +7,8 @@ move together (pronking; the paper's synchronization reward pairs FL/FR and RL/R
 legs. The IK turns foot targets into joint angles; joints the IK does not set keep their default.
 Targets outside the leg's reach saturate at the reach (clamp) instead of raising mid-episode.
 """
+from ..obs import quat_to_rpy
+from ..utils.config import by_joint_name
 from ..utils.xp import namespace
 
 
@@ -83,20 +85,14 @@ def servo_gains(joint_names, gains_by_name):
     longest matching key wins, unmatched joints get 0), or None when the servo is off (empty mapping)."""
     if not gains_by_name:
         return None
-    rows = []
-    for joint in joint_names:
-        keys = sorted((k for k in gains_by_name if k in joint), key=len, reverse=True)
-        kp, kd = (gains_by_name[keys[0]] if keys else (0.0, 0.0))
-        rows.append([float(kp), float(kd)])
-    return rows
+    rows = (by_joint_name(gains_by_name, joint) or (0.0, 0.0) for joint in joint_names)
+    return [[float(kp), float(kd)] for kp, kd in rows]
 
 
 def attitude_servo(quat, gyro, state, gains, states):
     """Joint-target offsets (N, n_joints) from the trunk's pitch: gains (n_joints, 2) = [rad/rad, rad/(rad/s)]
     on the pitch of ``quat`` and the body pitch rate ``gyro[:, 1]``, in the SLIP states ``states`` only.
     Not in the paper (off by default): an ankle strategy for the X02's push (docs/experiments.md)."""
-    from ..obs import quat_to_rpy
-
     xp = namespace(quat)
     _, pitch, _ = quat_to_rpy(quat)
     on = 0 * pitch

@@ -2,6 +2,13 @@
 import inspect
 
 
+def by_joint_name(mapping, joint):
+    """The value of ``mapping``'s longest key contained in the joint name ``joint`` ('' matches every
+    joint), or None: the configs' joint-name tables (control.k_b_deg, control.attitude_servo)."""
+    keys = [k for k in mapping if k in joint]
+    return mapping[max(keys, key=len)] if keys else None
+
+
 def _is_config(val):
     return inspect.isclass(val) or (hasattr(val, "__dict__") and type(val).__module__ != "builtins"
                                     and not callable(val))

@@ -27,6 +27,7 @@ from ...sim.factory import make_sim
 from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
 from ...slip.feedforward import attitude_servo, make_feedforward, servo_gains
 from ...slip.fsm import STATES
+from ...utils.config import by_joint_name
 from ...utils.metrics import JumpTracker, feet_down, ground_height, on_box, touched_down
 from ...utils.xp import Arrays
 
@@ -138,10 +139,10 @@ class LeggedRobot(VecEnv):
     # ------------------------------------------------------------------ helpers
     def _k_b_deg(self, joint):
         """k_b of a joint: the longest matching key of control.k_b_deg ('' matches all)."""
-        keys = sorted((k for k in self.cfg.control.k_b_deg if k in joint), key=len, reverse=True)
-        if not keys:
+        k_b = by_joint_name(self.cfg.control.k_b_deg, joint)
+        if k_b is None:
             raise ValueError(f"control.k_b_deg has no entry matching joint {joint!r}")
-        return float(self.cfg.control.k_b_deg[keys[0]])
+        return float(k_b)
 
     def ground_height(self, x):
         """Terrain height under world x ((N,) or (N, k)): each world's own box height (curriculum)."""
