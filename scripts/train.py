@@ -110,13 +110,14 @@ def main(argv=None):
         except ValueError as e:
             parser.error(str(e))
         # continue the run's own env (an ablation's feedforward, its reward terms, its physics step,
-        # DR on or off, its attitude-hold curriculum) unless the command line sets them
+        # DR on or off and its ramp, its attitude-hold curriculum) unless the command line sets them
         given = {item.split("=", 1)[0] for item in args.cfg}   # checked SECTION.KEY=VALUE (apply_overrides)
         given |= {"control.feedforward"} if args.feedforward else set()
         given |= {"rewards.disabled"} if args.disable_reward else set()
         given |= {"domain_rand.enabled"} if args.no_domain_rand else set()
         trained_settings(env_cfg, run_config(os.path.dirname(resume_path)), "resuming", keep=given,
-                         settings=TRAINED_SETTINGS + (("domain_rand", "enabled"), ("assist", "attitude_w"),
+                         settings=TRAINED_SETTINGS + (("domain_rand", "enabled"), ("domain_rand", "ramp_iterations"),
+                                                      ("domain_rand", "ramp_start"), ("assist", "attitude_w"),
                                                       ("assist", "decay_iterations")))
 
     env_class = task_registry.get_env_class(args.task)

@@ -436,6 +436,34 @@ def test_rotation_vector_and_hold_torque_match_mujoco():
     assert tau[1] == pytest.approx(-2.0 * 100 * 0.2) and abs(tau[0]) < 1e-9
 
 
+def test_domain_rand_ramp_rises_over_iterations_and_is_logged():
+    """domain_rand.ramp_iterations / ramp_start: the DR's strength rises linearly to 1, is written into
+    the randomizer before each step and logged per rollout; the first episodes start from the nominal
+    model at ramp_start 0; bad values are refused by name."""
+    cfg, _ = task_registry.get_cfgs("go2_jump")
+    cfg.env.num_envs = 4
+    cfg.domain_rand.ramp_iterations, cfg.domain_rand.ramp_start = 4, 0.0
+    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+    assert float(env.dr.motor_strength.sub(1).abs().max()) == 0.0 and float(env.dr.mass_delta.abs().max()) == 0.0
+    cfg.domain_rand.ramp_start = 0.2
+    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+    env.num_steps_per_env = 2
+    seen = []
+    with torch.inference_mode():
+        for _ in range(12):
+            _, _, _, extras = env.step(torch.zeros(4, env.num_actions))
+            if "log" in extras:
+                seen.append(extras["log"]["/domain_rand/strength"])
+            assert float(env.dr.strength) == pytest.approx(env._dr_strength_now)
+    assert seen == pytest.approx([0.2, 0.4, 0.6, 0.8, 1.0, 1.0])
+    for key, bad in (("ramp_iterations", -1), ("ramp_start", 1.5)):
+        cfg, _ = task_registry.get_cfgs("go2_jump")
+        cfg.env.num_envs = 2
+        setattr(cfg.domain_rand, key, bad)
+        with pytest.raises(ValueError, match=f"domain_rand.{key}"):
+            task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+
+
 @pytest.mark.parametrize("backend", ["mujoco", "warp"])
 def test_assist_holds_the_trunk_level_and_fades(backend):
     """assist.attitude_w: the SLIP feedforward alone (k_b 0) pitches the X02 past 15 deg in its

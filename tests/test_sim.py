@@ -95,6 +95,32 @@ def test_dr_samples_in_table_ranges(robot_cfg):
     assert [mm.geom_friction[0, 0] for mm in sim.models] == pytest.approx(dr.friction.tolist())
 
 
+def test_dr_strength_moves_every_draw_toward_the_nominal_model(robot_cfg):
+    """DomainRandomizer.strength (the training ramp): at 0.5 every range is halved around its nominal
+    value (1 for scales and friction, 0 for offsets and restitution); at 0 the model is the nominal one,
+    contact damping included (restitution 0: MuJoCo's critically damped default)."""
+    m = load_model(robot_cfg)
+    sim = MujocoSim(m, 64, DEC)
+    dr = make_dr(robot_cfg, sim)
+    c = robot_cfg.domain_rand
+    dr.strength.fill_(0.5)
+    dr.sample(torch.arange(64))
+    for name, rng, nom in [("mass_delta", c.base_mass_delta_kg, 0.0), ("friction", c.friction, 1.0),
+                           ("restitution", c.restitution, 0.0), ("motor_strength", c.motor_strength, 1.0),
+                           ("kd_scale", c.kd_scale, 1.0)]:
+        v = getattr(dr, name)
+        lo, hi = nom + 0.5 * (rng[0] - nom), nom + 0.5 * (rng[1] - nom)
+        assert v.min() >= lo - 1e-6 and v.max() <= hi + 1e-6, name
+        assert v.max() - v.min() > 0.5 * (hi - lo), f"{name} does not span its halved range"
+    dr.strength.fill_(0.0)
+    dr.sample(torch.arange(64))
+    for name in ("body_mass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
+                 "actuator_biasprm", "actuator_forcerange"):
+        np.testing.assert_allclose(np.stack([getattr(mm, name) for mm in sim.models]),
+                                   np.broadcast_to(getattr(m, name), (64,) + getattr(m, name).shape),
+                                   rtol=1e-6, atol=1e-9, err_msg=name)
+
+
 def test_dr_same_on_both_backends(robot_cfg):
     """The same draw lands in the same model fields on both backends."""
     import warp as wp

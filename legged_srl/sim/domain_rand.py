@@ -18,6 +18,11 @@ front by the backends), so nothing is rebuilt:
                    magnitude U[0, push_vel_xy] and angular velocity of magnitude U[0, push_ang_vel]
   gravity          every ``gravity_interval_s``, for ``gravity_duration_s``: gravity = g0 + d with
                    d ~ U[-gravity_delta, gravity_delta]^3 m/s^2 ("[-0.5, 0.5] x default m/s^2")
+
+``strength`` (a device scalar, 1 by default; a training curriculum sets it, see the env's
+``domain_rand.ramp_iterations``) moves every draw toward the nominal value: x = x0 + strength (u - x0)
+with x0 = 1 for the scales and friction, 0 for the offsets, mass, CoM and restitution (e -> 0: the
+model's own contact damping); pushes and gravity changes are multiplied by it.
 """
 import math
 
@@ -28,8 +33,10 @@ from .base import GRAVITY_FIELD
 
 
 def restitution_to_dampratio(e, min_dampratio):
+    """zeta = -ln e / sqrt(pi^2 + ln^2 e), 1 (critically damped, MuJoCo's default) at e = 0."""
     le = torch.log(e.clamp(1e-6, 1.0))
-    return (-le / torch.sqrt(math.pi ** 2 + le * le)).clamp_min(min_dampratio)
+    zeta = torch.where(e > 0, -le / torch.sqrt(math.pi ** 2 + le * le), torch.ones_like(le))
+    return zeta.clamp_min(min_dampratio)
 
 
 class DomainRandomizer:
@@ -54,10 +61,15 @@ class DomainRandomizer:
         self.kp_scale, self.kd_scale = o(self.n, self.nu), o(self.n, self.nu)
         self.gravity_delta = z(self.n, 3)
         self.pushes = torch.zeros((), dtype=torch.long, device=self.dev)  # pushes applied so far
+        self.strength = torch.ones((), device=self.dev)   # 0: nominal model, 1: the configured ranges
 
     def _u(self, lo_hi, *shape):
         lo, hi = (float(v) for v in lo_hi)
         return lo + (hi - lo) * torch.rand(*shape, generator=self.gen, device=self.dev)
+
+    def _draw(self, lo_hi, nominal, *shape):
+        """U[lo_hi] moved toward ``nominal`` by ``strength`` (a device tensor: capturable)."""
+        return nominal + self.strength * (self._u(lo_hi, *shape) - nominal)
 
     @property
     def enabled(self):
@@ -72,14 +84,14 @@ class DomainRandomizer:
         c, n, nu = self.cfg, self.n, self.nu
         keep = lambda new, old: torch.where(m.view((n,) + (1,) * (old.dim() - 1)), new, old)  # noqa: E731
         if self.enabled:
-            self.mass_delta.copy_(keep(self._u(c.base_mass_delta_kg, n), self.mass_delta))
-            self.com_offset.copy_(keep(self._u(c.com_offset_m, n, 3), self.com_offset))
-            self.friction.copy_(keep(self._u(c.friction, n), self.friction))
-            self.restitution.copy_(keep(self._u(c.restitution, n), self.restitution))
-            self.motor_strength.copy_(keep(self._u(c.motor_strength, n, nu), self.motor_strength))
-            self.motor_offset.copy_(keep(self._u(c.motor_offset_rad, n, nu), self.motor_offset))
-            self.kp_scale.copy_(keep(self._u(c.kp_scale, n, nu), self.kp_scale))
-            self.kd_scale.copy_(keep(self._u(c.kd_scale, n, nu), self.kd_scale))
+            self.mass_delta.copy_(keep(self._draw(c.base_mass_delta_kg, 0.0, n), self.mass_delta))
+            self.com_offset.copy_(keep(self._draw(c.com_offset_m, 0.0, n, 3), self.com_offset))
+            self.friction.copy_(keep(self._draw(c.friction, 1.0, n), self.friction))
+            self.restitution.copy_(keep(self._draw(c.restitution, 0.0, n), self.restitution))
+            self.motor_strength.copy_(keep(self._draw(c.motor_strength, 1.0, n, nu), self.motor_strength))
+            self.motor_offset.copy_(keep(self._draw(c.motor_offset_rad, 0.0, n, nu), self.motor_offset))
+            self.kp_scale.copy_(keep(self._draw(c.kp_scale, 1.0, n, nu), self.kp_scale))
+            self.kd_scale.copy_(keep(self._draw(c.kd_scale, 1.0, n, nu), self.kd_scale))
         self.gravity_delta.copy_(keep(torch.zeros_like(self.gravity_delta), self.gravity_delta))
         self._write(m)
 
@@ -128,16 +140,16 @@ class DomainRandomizer:
         if self.dev.type == "cpu" and not bool((due | change).any()):
             return   # the CPU may look (no device to sync with): nothing due, nothing to draw
         ang = self._u((0, 2 * math.pi), n)
-        v = self._u((0, c.push_vel_xy), n)
+        v = self._draw((0, c.push_vel_xy), 0.0, n)
         axis = torch.nn.functional.normalize(torch.randn(n, 3, generator=self.gen, device=self.dev), dim=-1)
-        w = self._u((0, c.push_ang_vel), n)[:, None] * axis
+        w = self._draw((0, c.push_ang_vel), 0.0, n)[:, None] * axis
         kick = torch.cat([(v * torch.cos(ang))[:, None], (v * torch.sin(ang))[:, None],
                           torch.zeros(n, 1, device=self.dev), w], -1)
         qvel = self.sim.qvel.clone()
         qvel[:, 0:6] += kick.to(qvel.dtype)
         self.sim.set_qvel_masked(due, qvel)
         self.pushes += due.sum()
-        delta = self._u((-c.gravity_delta, c.gravity_delta), n, 3) * start[:, None]
+        delta = self._draw((-c.gravity_delta, c.gravity_delta), 0.0, n, 3) * start[:, None]
         self.gravity_delta.copy_(torch.where(change[:, None], delta, self.gravity_delta))
         self.sim.write_field_masked(GRAVITY_FIELD, change, self.nom[GRAVITY_FIELD] + self.gravity_delta)
 

@@ -111,6 +111,12 @@ class LeggedRobot(VecEnv):
             self._assist_inertia = t(hold_inertia(self.model, cfg))
         self._assist_w = torch.zeros((), device=dev)   # the hold's natural frequency now (rad/s)
         self._assist_w_now = 0.0
+        dr = cfg.domain_rand
+        self._dr_ramp, self._dr_start = int(dr.ramp_iterations), float(dr.ramp_start)
+        if self._dr_ramp < 0 or not 0.0 <= self._dr_start <= 1.0:
+            raise ValueError(f"domain_rand.ramp_iterations {self._dr_ramp} must be >= 0 and "
+                             f"domain_rand.ramp_start {self._dr_start} in [0, 1]")
+        self._dr_strength_now = 1.0
         self._late = None
         self._set_stage()
         # episode statistics summed on the device over the resets of a rollout, read once per rollout
@@ -251,8 +257,14 @@ class LeggedRobot(VecEnv):
     def _set_stage(self):
         """The early / late reward weights (paper Table key_parameters), switched at
         ``rewards.late_stage_iteration`` PPO iterations, and the attitude hold's fading strength
-        (``assist``): written into device tensors the step reads."""
+        (``assist``) and the domain randomization's strength (``domain_rand.ramp_iterations``):
+        written into device tensors the step reads."""
         iteration = self.common_step_counter // max(1, self.num_steps_per_env)
+        if self._dr_ramp > 0:
+            strength = self._dr_start + (1.0 - self._dr_start) * min(1.0, iteration / self._dr_ramp)
+            if self._dr_strength_now != strength:   # host copy: no device read per step
+                self._dr_strength_now = strength
+                self.dr.strength.fill_(strength)
         if self._assist_w0 > 0:
             fade = max(0.0, 1.0 - iteration / self._assist_decay) if self._assist_decay else 1.0
             if self._assist_w_now != self._assist_w0 * fade:   # host copy: no device read per step
@@ -479,6 +491,8 @@ class LeggedRobot(VecEnv):
         log = {"/episode/nan_resets_total": float(self.nan_resets), "/reward/late_stage": float(self._late)}
         if self._assist_w0 > 0:
             log["/assist/attitude_w"] = self._assist_w_now
+        if self._dr_ramp > 0:
+            log["/domain_rand/strength"] = self._dr_strength_now
         for key, v in values.items():
             per_jump = key.startswith("/jump/") and key != "/jump/per_episode"
             if (jumped if per_jump else episodes) > 0:

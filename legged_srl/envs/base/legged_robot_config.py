@@ -129,6 +129,11 @@ class LeggedRobotCfg(BaseConfig):
         gravity_interval_s = 7.0
         gravity_duration_s = 1.0
         gravity_delta = 0.5             # m/s^2 per axis
+        # a training curriculum, not in the paper: every draw moves toward the nominal model by a
+        # strength rising linearly from ramp_start to 1 over ramp_iterations PPO iterations
+        # (sim/domain_rand.py: DomainRandomizer.strength; 0: the full ranges from the start)
+        ramp_iterations = 0
+        ramp_start = 0.0
 
     class sim:
         dt = 0.005                      # physics step (s); decimation = control_dt / dt
