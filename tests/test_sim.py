@@ -103,7 +103,7 @@ def test_dr_strength_moves_every_draw_toward_the_nominal_model(robot_cfg):
     sim = MujocoSim(m, 64, DEC)
     dr = make_dr(robot_cfg, sim)
     c = robot_cfg.domain_rand
-    dr.strength.fill_(0.5)
+    dr.strength = torch.tensor(0.5)
     dr.sample(torch.arange(64))
     for name, rng, nom in [("mass_delta", c.base_mass_delta_kg, 0.0), ("friction", c.friction, 1.0),
                            ("restitution", c.restitution, 0.0), ("motor_strength", c.motor_strength, 1.0),

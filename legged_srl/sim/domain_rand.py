@@ -19,8 +19,8 @@ front by the backends), so nothing is rebuilt:
   gravity          every ``gravity_interval_s``, for ``gravity_duration_s``: gravity = g0 + d with
                    d ~ U[-gravity_delta, gravity_delta]^3 m/s^2 ("[-0.5, 0.5] x default m/s^2")
 
-``strength`` (a device scalar, 1 by default; a training curriculum sets it, see the env's
-``domain_rand.ramp_iterations``) moves every draw toward the nominal value: x = x0 + strength (u - x0)
+``strength`` (None by default: the full ranges; a training curriculum sets a device scalar, see the
+env's ``domain_rand.ramp_iterations``) moves every draw toward the nominal value: x = x0 + strength (u - x0)
 with x0 = 1 for the scales and friction, 0 for the offsets, mass, CoM and restitution (e -> 0: the
 model's own contact damping); pushes and gravity changes are multiplied by it.
 """
@@ -61,7 +61,7 @@ class DomainRandomizer:
         self.kp_scale, self.kd_scale = o(self.n, self.nu), o(self.n, self.nu)
         self.gravity_delta = z(self.n, 3)
         self.pushes = torch.zeros((), dtype=torch.long, device=self.dev)  # pushes applied so far
-        self.strength = torch.ones((), device=self.dev)   # 0: nominal model, 1: the configured ranges
+        self.strength = None   # or a device scalar: 0 the nominal model, 1 the configured ranges
 
     def _u(self, lo_hi, *shape):
         lo, hi = (float(v) for v in lo_hi)
@@ -69,7 +69,8 @@ class DomainRandomizer:
 
     def _draw(self, lo_hi, nominal, *shape):
         """U[lo_hi] moved toward ``nominal`` by ``strength`` (a device tensor: capturable)."""
-        return nominal + self.strength * (self._u(lo_hi, *shape) - nominal)
+        u = self._u(lo_hi, *shape)
+        return u if self.strength is None else nominal + self.strength * (u - nominal)
 
     @property
     def enabled(self):

@@ -117,6 +117,8 @@ class LeggedRobot(VecEnv):
             raise ValueError(f"domain_rand.ramp_iterations {self._dr_ramp} must be >= 0 and "
                              f"domain_rand.ramp_start {self._dr_start} in [0, 1]")
         self._dr_strength_now = 1.0
+        if self._dr_ramp > 0:
+            self.dr.strength = torch.ones((), device=dev)
         self._late = None
         self._set_stage()
         # episode statistics summed on the device over the resets of a rollout, read once per rollout
