@@ -436,6 +436,20 @@ def test_rotation_vector_and_hold_torque_match_mujoco():
     assert tau[1] == pytest.approx(-2.0 * 100 * 0.2) and abs(tau[0]) < 1e-9
 
 
+def logged_per_rollout(env, key, steps, each_step=None):
+    """Step ``env`` with zero actions; the value of log ``key`` at the end of every rollout
+    (``each_step()`` runs after every step)."""
+    seen = []
+    with torch.inference_mode():
+        for _ in range(steps):
+            _, _, _, extras = env.step(torch.zeros(env.num_envs, env.num_actions))
+            if "log" in extras:
+                seen.append(extras["log"][key])
+            if each_step is not None:
+                each_step()
+    return seen
+
+
 def test_domain_rand_ramp_rises_over_iterations_and_is_logged():
     """domain_rand.ramp_iterations / ramp_start: the DR's strength rises linearly to 1, is written into
     the randomizer before each step and logged per rollout; the first episodes start from the nominal
@@ -448,13 +462,10 @@ def test_domain_rand_ramp_rises_over_iterations_and_is_logged():
     cfg.domain_rand.ramp_start = 0.2
     env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
     env.num_steps_per_env = 2
-    seen = []
-    with torch.inference_mode():
-        for _ in range(12):
-            _, _, _, extras = env.step(torch.zeros(4, env.num_actions))
-            if "log" in extras:
-                seen.append(extras["log"]["/domain_rand/strength"])
-            assert float(env.dr.strength) == pytest.approx(env._dr_strength_now)
+
+    def written():
+        assert float(env.dr.strength) == pytest.approx(env._dr_strength_now)
+    seen = logged_per_rollout(env, "/domain_rand/strength", 12, each_step=written)
     assert seen == pytest.approx([0.2, 0.4, 0.6, 0.8, 1.0, 1.0])
     for key, bad in (("ramp_iterations", -1), ("ramp_start", 1.5)):
         cfg, _ = task_registry.get_cfgs("go2_jump")
@@ -492,12 +503,7 @@ def test_assist_holds_the_trunk_level_and_fades(backend):
     cfg.assist.attitude_w, cfg.assist.decay_iterations = 10.0, 4
     env = task_registry.get_env_class("x02_jump")(cfg, sim_backend=backend, sim_device="cpu")
     env.num_steps_per_env = 2
-    seen = []
-    with torch.inference_mode():
-        for _ in range(10):
-            _, _, _, extras = env.step(torch.zeros(2, env.num_actions))
-            if "log" in extras:
-                seen.append(extras["log"]["/assist/attitude_w"])
+    seen = logged_per_rollout(env, "/assist/attitude_w", 10)
     assert seen == pytest.approx([10.0, 7.5, 5.0, 2.5, 0.0])   # each rollout logs its own iteration's
     cfg.assist.attitude_w = -1.0
     with pytest.raises(ValueError, match="assist.attitude_w"):
