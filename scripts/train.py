@@ -43,7 +43,9 @@ def parse(argv):
                         "the critic starts fresh; the exploration std is the bundle's if it carries one, else "
                         "policy.init_noise_std (0.2: set about 0.05 for the shipped bundles, see the README)")
     p.add_argument("--critic_warmup", type=positive(int, zero=True), default=100, metavar="N",
-                   help="with --init_from: the first N PPO updates train the fresh critic alone (the actor put back after each)")
+                   help="with --init_from: the first N PPO updates train the fresh critic alone (the actor put back after "
+                        "each), at a fixed learning rate of 1e-3; then the run's schedule applies (the adaptive one "
+                        "from its 1e-5 floor)")
     p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a task or PPO config value, e.g. rewards.late_stage_iteration=100 or policy.init_noise_std=0.2 (YAML value)")
     args = p.parse_args(argv)

@@ -148,9 +148,10 @@ def test_torchrun_two_ranks_on_the_cpu():
 
 def test_critic_warmup_freezes_the_actor_then_lets_it_learn():
     """freeze_actor_for(1) (train.py --init_from's critic warm-up): the first PPO update moves the
-    critic only, the next one the actor too."""
+    critic only, at the warm-up's fixed learning rate; the next one the actor too, under the run's
+    own schedule (adaptive: from its floor)."""
     import torch
-    from legged_srl.utils.ppo import SrlRunner, rsl_rl_cfg
+    from legged_srl.utils.ppo import ADAPTIVE_MIN_LR, CRITIC_WARMUP_LR, SrlRunner, rsl_rl_cfg
     from legged_srl.utils.task_registry import task_registry
 
     cfg, tcfg = task_registry.get_cfgs("go2_jump")
@@ -159,14 +160,17 @@ def test_critic_warmup_freezes_the_actor_then_lets_it_learn():
     rcfg = rsl_rl_cfg(tcfg)
     rcfg["num_steps_per_env"] = env.num_steps_per_env = 8
     runner = SrlRunner(env, rcfg, log_dir=None, device="cpu")
-    runner.freeze_actor_for(1)
     alg = runner.alg
+    assert alg.schedule == "adaptive"
+    runner.freeze_actor_for(1)
+    assert (alg.schedule, alg.learning_rate, alg.optimizer.param_groups[0]["lr"]) == ("fixed", CRITIC_WARMUP_LR, CRITIC_WARMUP_LR)
     snap = lambda m: [q.detach().clone() for q in m.parameters()]  # noqa: E731
     moved = lambda a, b: any(not torch.equal(x, y) for x, y in zip(a, b))  # noqa: E731
     actor0, critic0 = snap(alg.actor), snap(alg.critic)
     runner.learn(1)
     actor1, critic1 = snap(alg.actor), snap(alg.critic)
     assert not moved(actor0, actor1) and moved(critic0, critic1)
+    assert (alg.schedule, alg.learning_rate) == ("adaptive", ADAPTIVE_MIN_LR)
     runner.learn(1)
     assert moved(actor1, snap(alg.actor))
 

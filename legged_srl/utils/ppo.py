@@ -59,6 +59,11 @@ def rsl_rl_cfg(train_cfg):
     }
 
 
+# the learning rate of the critic-only updates of a fine-tune's warm-up (SrlRunner.freeze_actor_for)
+CRITIC_WARMUP_LR = 1e-3
+ADAPTIVE_MIN_LR = 1e-5   # rsl_rl's adaptive schedule never goes below it (PPO.update)
+
+
 class EpisodeLogger(Logger):
     """rsl_rl's Logger with its per-step episode bookkeeping kept on the device: the returns and
     lengths of finished episodes are gathered once per iteration (in ``log``) instead of with a host
@@ -117,12 +122,25 @@ class SrlRunner(OnPolicyRunner):
                                  "world_size": world}
         torch.distributed.init_process_group(backend="gloo", rank=self.gpu_global_rank, world_size=world)
 
-    def freeze_actor_for(self, updates):
+    def freeze_actor_for(self, updates, critic_lr=CRITIC_WARMUP_LR):
         """The next ``updates`` PPO updates train the critic alone: the actor's parameters are put
         back after each, so a policy started from a bundle keeps acting as it did while its fresh
-        critic learns its values (and Adam's moments and the adaptive learning rate settle meanwhile,
-        so the first real update does not jolt every weight by the learning rate)."""
+        critic learns its values (and Adam's moments settle meanwhile, so the first real update does
+        not jolt every weight by the learning rate). Those updates run at the fixed ``critic_lr``:
+        the adaptive schedule would read the KL of actor steps that are undone and sit at its 1e-5
+        floor, where a fresh critic takes hundreds of updates to fit. After them the run's own
+        schedule applies: a fixed one at its learning rate, the adaptive one from its floor (where
+        it stood after the warm-up before, and it climbs while the actor's KL allows)."""
         alg, update, left = self.alg, self.alg.update, [int(updates)]
+        own = (alg.schedule, alg.learning_rate)
+
+        def set_lr(schedule, lr):
+            alg.schedule, alg.learning_rate = schedule, lr
+            for group in alg.optimizer.param_groups:
+                group["lr"] = lr
+
+        if left[0] > 0:
+            set_lr("fixed", critic_lr)
 
         def update_critic_first():
             if left[0] <= 0:
@@ -135,6 +153,8 @@ class SrlRunner(OnPolicyRunner):
                 with torch.no_grad():
                     for q, k in zip(alg.actor.parameters(), kept):
                         q.copy_(k)
+                if left[0] == 0:
+                    set_lr(own[0], ADAPTIVE_MIN_LR if own[0] == "adaptive" else own[1])
 
         alg.update = update_critic_first
 
