@@ -47,7 +47,8 @@ def parse(argv):
                         "each), at a fixed learning rate of 1e-3; then the run's schedule applies (the adaptive one "
                         "from its 1e-5 floor)")
     p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                   help="override a task or PPO config value, e.g. rewards.late_stage_iteration=100 or policy.init_noise_std=0.2 (YAML value)")
+                   help="override a task or PPO config value, e.g. rewards.late_stage_iteration=100 or policy.init_noise_std=0.2 (YAML value); "
+                        "one entry of a mapping: rewards.weights.body_pos=[1,1] ([early, late] weights)")
     args = p.parse_args(argv)
     return p, args
 
@@ -124,7 +125,10 @@ def main(argv=None):
 
     env_class = task_registry.get_env_class(args.task)
     t0 = time.time()
-    env = env_class(env_cfg, sim_backend=args.sim, sim_device=device, seed=train_cfg.seed + rank)
+    try:
+        env = env_class(env_cfg, sim_backend=args.sim, sim_device=device, seed=train_cfg.seed + rank)
+    except ValueError as e:   # a config the env refuses (a reward term, a weight, a kernel)
+        parser.error(str(e))
     runner_cfg = rsl_rl_cfg(train_cfg)
     env.num_steps_per_env = runner_cfg["num_steps_per_env"]
     stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")

@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from legged_srl import obs as obs_decl
+from legged_srl.utils.cli import override
 from legged_srl.utils.task_registry import task_registry
 
 TASKS = ["x02_jump", "go2_jump"]
@@ -351,6 +352,34 @@ def test_velocity_error_scale_weighs_the_axes():
     cfg.rewards.velocity_error_scale = (3.0, 1.0)
     with pytest.raises(ValueError, match="expected 3 numbers"):
         task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+
+
+def test_body_pos_term_is_the_metrics_body_error_and_grows_when_the_body_falls_behind():
+    """rewards.weights.body_pos (not in the paper): minus the CoM (x, z) distance from the SLIP
+    reference, the body-position error sim2sim reports; on only when configured."""
+    env = make_env("x02_jump", n=2)
+    assert "body_pos" not in env.episode_sums
+    env.step(torch.zeros(2, env.num_actions))
+    com = torch.stack([env.com_pos[:, 0], env.com_pos[:, 2]], -1)
+    err = com - env.targets.com_pos - env.slip_offset
+    torch.testing.assert_close(env._reward_body_pos(), -err.norm(dim=-1))
+    r0 = env._reward_body_pos().clone()
+    q = env.sim.qpos.clone()
+    q[:, 0] -= 0.3                       # the whole robot 0.3 m behind the reference
+    env.sim.reset(None, q, env.sim.qvel.clone())
+    env._update_state()
+    assert torch.all(env._reward_body_pos() < r0 - 0.2)
+    cfg, _ = task_registry.get_cfgs("x02_jump")
+    cfg.env.num_envs = 1
+    override(cfg, "rewards.weights.body_pos=[0.5,2]")
+    env = task_registry.get_env_class("x02_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+    assert env.reward_weights["body_pos"] == 0.5 and cfg.rewards.weights["body_pos"] == [0.5, 2]
+    env.common_step_counter = env.cfg.rewards.late_stage_iteration * env.num_steps_per_env
+    env._set_stage()
+    assert env.reward_weights["body_pos"] == 2.0
+    # the override copied the task's weights: the class default and the other tasks keep theirs
+    assert "body_pos" not in task_registry.get_cfgs("x02_jump")[0].rewards.weights
+    assert "body_pos" not in task_registry.get_cfgs("go2_jump")[0].rewards.weights
 
 
 @pytest.mark.parametrize("task", TASKS)

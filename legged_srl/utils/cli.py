@@ -51,9 +51,16 @@ def override(cfg, item):
     path, text = item.split("=", 1)
     *sections, key = path.split(".")
     obj = cfg
-    for sec in sections:
+    for i, sec in enumerate(sections):
         if not hasattr(obj, sec):
             raise ValueError(f"--cfg {item!r}: no config section {sec!r}")
+        if isinstance(getattr(obj, sec), dict):
+            # SECTION.DICT.NAME=VALUE sets one entry (a new name too: rewards.weights.body_pos=[1,1]);
+            # the dict is copied, so the task's class-level default stays as it is for other tasks
+            if i != len(sections) - 1:
+                raise ValueError(f"--cfg {item!r}: {sec!r} is a mapping; expected {'.'.join(sections[:i + 1])}.NAME=VALUE")
+            setattr(obj, sec, {**getattr(obj, sec), key: yaml.safe_load(text)})
+            return
         obj = getattr(obj, sec)
     if not hasattr(obj, key):
         raise ValueError(f"--cfg {item!r}: {'.'.join(sections)} has no key {key!r}")

@@ -94,7 +94,13 @@ class LeggedRobot(VecEnv):
         self._reward_names = [k for k in cfg.rewards.weights if k not in cfg.rewards.disabled]
         for name in self._reward_names:
             if not hasattr(self, f"_reward_{name}"):
-                raise ValueError(f"rewards.weights names {name!r}, but there is no _reward_{name}")
+                terms = sorted(k[len("_reward_"):] for k in dir(type(self)) if k.startswith("_reward_"))
+                raise ValueError(f"rewards.weights names {name!r}, but there is no such reward term; terms: {terms}")
+            w = cfg.rewards.weights[name]
+            if not (isinstance(w, (list, tuple)) and len(w) == 2 and all(isinstance(x, (int, float)) for x in w)):
+                raise ValueError(f"rewards.weights.{name} is {w!r}; expected [early, late] (two numbers)")
+        if cfg.rewards.tracking_kernel not in ("linear", "exp"):
+            raise ValueError(f"rewards.tracking_kernel is {cfg.rewards.tracking_kernel!r}; accepted: linear, exp")
         for name in cfg.rewards.disabled:
             if name not in cfg.rewards.weights:
                 raise ValueError(f"rewards.disabled names {name!r}; reward terms: {sorted(cfg.rewards.weights)}")
@@ -533,6 +539,16 @@ class LeggedRobot(VecEnv):
         err = (self.com_vel - target) * self._vel_err_scale
         return self._tracking(err.norm(dim=-1), self.cfg.rewards.sigma_velocity)
 
+    def _reward_body_pos(self):
+        """Not in the paper (weight 0 unless configured, e.g. ``--cfg rewards.weights.body_pos=[1,1]``):
+        the CoM's (x, z) distance from the SLIP reference, the metrics' body-position error. The
+        reference runs on over the episode, so a jump that falls short stays charged until it is
+        made up, which the per-step velocity error under the randomization barely shows."""
+        return self._tracking(self._slip_err().norm(dim=-1), self.cfg.rewards.sigma_body_pos)
+
+    def _slip_err(self):
+        return torch.stack([self.com_pos[:, 0], self.com_pos[:, 2]], -1) - self.targets.com_pos - self.slip_offset
+
     def _reward_sync(self):
         return -(self.q[:, self._sync_a] - self._sync_s * self.q[:, self._sync_b]).abs().sum(-1)
 
@@ -560,7 +576,7 @@ class LeggedRobot(VecEnv):
         clean = obs_decl.build(values, self.num_actions)
         noise = torch.rand(self.num_envs, self.n_obs, generator=self.gen, device=self.device) * 2 - 1
         policy = clean + noise * self._obs_noise
-        slip_err = torch.stack([self.com_pos[:, 0], self.com_pos[:, 2]], -1) - self.targets.com_pos - self.slip_offset
+        slip_err = self._slip_err()
         state = (self.targets.state.long()[:, None] == self._state_ids).float()   # one-hot FSM state
         privileged = torch.cat([clean, self.base_pos[:, 2:3], slip_err, self.targets.com_vel, state,
                                 self.contact.float(), self.dr.privileged()], -1)
