@@ -60,7 +60,7 @@ def main(argv=None):
     import torch
 
     from legged_srl.sim.model import model_facts
-    from legged_srl.utils.config import TRAINED_SETTINGS, class_to_dict, plain, trained_settings
+    from legged_srl.utils.config import RESUMED_REWARD_SETTINGS, TRAINED_SETTINGS, class_to_dict, plain, trained_settings
     from legged_srl.utils.curves import run_config
     from legged_srl.utils.ppo import SrlRunner, apply_preset, device_of, check_checkpoint, find_checkpoint, rsl_rl_cfg
 
@@ -121,7 +121,8 @@ def main(argv=None):
         trained_settings(env_cfg, run_config(os.path.dirname(resume_path)), "resuming", keep=given,
                          settings=TRAINED_SETTINGS + (("domain_rand", "enabled"), ("domain_rand", "ramp_iterations"),
                                                       ("domain_rand", "ramp_start"), ("assist", "attitude_w"),
-                                                      ("assist", "decay_iterations")))
+                                                      ("assist", "decay_iterations")) + RESUMED_REWARD_SETTINGS)
+        apply_overrides(env_cfg, train_cfg, args.cfg, parser)   # one weight given (rewards.weights.X) onto the run's
 
     env_class = task_registry.get_env_class(args.task)
     t0 = time.time()

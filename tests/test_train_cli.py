@@ -249,7 +249,7 @@ def test_play_runs_the_env_the_run_trained_in(tmp_path):
     exp = "test_play_dt"
     r = run("--task", "go2_jump", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
             "--cfg", "sim.dt=0.0025", "--feedforward", "none", "--disable_reward", "velocity", "--no_domain_rand",
-            "--cfg", "control.attitude_servo={calf: [0.5, 0.0]}")
+            "--cfg", "control.attitude_servo={calf: [0.5, 0.0]}", "--cfg", "rewards.weights.body_pos=[0.5,0.5]")
     assert r.returncode == 0, r.stderr[-2000:]
     play = [sys.executable, os.path.join(ROOT, "scripts", "play.py"), "--task", "go2_jump", "--experiment_name", exp,
             "--num_envs", "2", "--steps", "5", "--device", "cpu", "--bundle", str(tmp_path / "bundle")]
@@ -264,7 +264,7 @@ def test_play_runs_the_env_the_run_trained_in(tmp_path):
     assert [g for g, nm in zip(facts["attitude_servo"]["gains"], facts["joint_names"]) if "calf" in nm] == [[0.5, 0.0]] * 4
     # --resume continues that env too, but for what the command line sets (here the physics step)
     r = run("--task", "go2_jump", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
-            "--resume", "--cfg", "sim.dt=0.005")
+            "--resume", "--cfg", "sim.dt=0.005", "--cfg", "rewards.weights.termination=[1,1]")
     assert r.returncode == 0, r.stderr[-2000:]
     assert "control.feedforward = none (task default slip); resuming with it" in r.stdout
     assert "rewards.disabled = ['velocity'] (task default []); resuming with it" in r.stdout
@@ -272,3 +272,5 @@ def test_play_runs_the_env_the_run_trained_in(tmp_path):
     assert resumed["control"]["feedforward"] == "none" and resumed["rewards"]["disabled"] == ["velocity"]
     assert resumed["sim"]["dt"] == 0.005 and resumed["domain_rand"]["enabled"] is False
     assert "domain_rand.enabled = False (task default True); resuming with it" in r.stdout
+    # its reward weights too, with the one weight the command line adds
+    assert resumed["rewards"]["weights"]["body_pos"] == [0.5, 0.5] and resumed["rewards"]["weights"]["termination"] == [1, 1]

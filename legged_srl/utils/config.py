@@ -76,6 +76,10 @@ class BaseConfig:
 # a rollout, an export or a resumed run must keep: a run's config.yaml records them
 TRAINED_SETTINGS = (("sim", "dt"), ("control", "feedforward"), ("control", "attitude_servo"),
                     ("control", "attitude_servo_states"), ("rewards", "disabled"))
+# --resume continues the run's reward too (play.py and the export need none of it)
+RESUMED_REWARD_SETTINGS = tuple(("rewards", k) for k in ("weights", "late_stage_iteration", "only_positive_rewards",
+                                                       "tracking_kernel", "velocity_error_scale", "sigma_velocity",
+                                                       "sigma_foot_pos", "sigma_body_pos"))
 
 
 def trained_settings(env_cfg, run_cfg, doing, keep=(), settings=TRAINED_SETTINGS):
@@ -92,6 +96,9 @@ def trained_settings(env_cfg, run_cfg, doing, keep=(), settings=TRAINED_SETTINGS
             value, default = float(value), float(default)
         elif isinstance(default, (list, tuple)):
             value, default = list(value), list(default)
+        elif isinstance(default, dict):   # rewards.weights: {term: (early, late)}, lists in the YAML
+            value = {k: list(v) if isinstance(v, (list, tuple)) else v for k, v in value.items()}
+            default = {k: list(v) if isinstance(v, (list, tuple)) else v for k, v in default.items()}
         if value != default:
             print(f"note: the run trained with {section}.{key} = {value} (task default {default}); {doing} with it")
             setattr(getattr(env_cfg, section), key, value)
