@@ -355,20 +355,21 @@ def test_velocity_error_scale_weighs_the_axes():
 
 
 def test_body_pos_term_is_the_metrics_body_error_and_grows_when_the_body_falls_behind():
-    """rewards.weights.body_pos (not in the paper): minus the CoM (x, z) distance from the SLIP
-    reference, the body-position error sim2sim reports; on only when configured."""
+    """rewards.weights.body_pos (not in the paper): exp(-e^2/sigma^2) of the CoM (x, z) distance from
+    the SLIP reference, the body-position error sim2sim reports; on only when configured."""
     env = make_env("x02_jump", n=2)
     assert "body_pos" not in env.episode_sums
     env.step(torch.zeros(2, env.num_actions))
     com = torch.stack([env.com_pos[:, 0], env.com_pos[:, 2]], -1)
     err = com - env.targets.com_pos - env.slip_offset
-    torch.testing.assert_close(env._reward_body_pos(), -err.norm(dim=-1))
+    torch.testing.assert_close(env._reward_body_pos(), torch.exp(-(err.norm(dim=-1) / 0.3) ** 2))
     r0 = env._reward_body_pos().clone()
+    assert torch.all(r0 > 0.9)
     q = env.sim.qpos.clone()
     q[:, 0] -= 0.3                       # the whole robot 0.3 m behind the reference
     env.sim.reset(None, q, env.sim.qvel.clone())
     env._update_state()
-    assert torch.all(env._reward_body_pos() < r0 - 0.2)
+    assert torch.all(env._reward_body_pos() < r0 - 0.5)
     cfg, _ = task_registry.get_cfgs("x02_jump")
     cfg.env.num_envs = 1
     override(cfg, "rewards.weights.body_pos=[0.5,2]")

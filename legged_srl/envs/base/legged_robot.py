@@ -540,11 +540,13 @@ class LeggedRobot(VecEnv):
         return self._tracking(err.norm(dim=-1), self.cfg.rewards.sigma_velocity)
 
     def _reward_body_pos(self):
-        """Not in the paper (weight 0 unless configured, e.g. ``--cfg rewards.weights.body_pos=[1,1]``):
-        the CoM's (x, z) distance from the SLIP reference, the metrics' body-position error. The
-        reference runs on over the episode, so a jump that falls short stays charged until it is
-        made up, which the per-step velocity error under the randomization barely shows."""
-        return self._tracking(self._slip_err().norm(dim=-1), self.cfg.rewards.sigma_body_pos)
+        """Not in the paper (off unless weighted, e.g. ``--cfg rewards.weights.body_pos=[1,1]``):
+        exp(-e^2 / sigma_body_pos^2) of e, the CoM's (x, z) distance from the SLIP reference (the
+        metrics' body-position error). The reference runs on over the episode, so a jump that falls
+        short stays charged until it is made up, which the per-step velocity error under the
+        randomization barely shows. Always the positive kernel: the paper's per-step total is already
+        near 0 on the X02, and a penalty would push it under the clip at 0, where it tells nothing."""
+        return torch.exp(-(self._slip_err().norm(dim=-1) / self.cfg.rewards.sigma_body_pos) ** 2)
 
     def _slip_err(self):
         return torch.stack([self.com_pos[:, 0], self.com_pos[:, 2]], -1) - self.targets.com_pos - self.slip_offset

@@ -105,7 +105,7 @@ class LeggedRobotCfg(BaseConfig):
         # per-axis (x, y, z) scale of the CoM velocity error before its norm; 1, 1, 1: the paper's ||v - v_ref||
         velocity_error_scale = (1.0, 1.0, 1.0)
         sigma_foot_pos = 0.1            # m, exp kernel width of the per-foot position term
-        sigma_body_pos = 0.1            # m, exp kernel width of the body_pos term (not in the paper; not in weights)
+        sigma_body_pos = 0.3            # m, exp kernel width of the body_pos term (not in the paper; not in weights)
         sync_pairs = []                 # (joint, joint, sign): r_syn compares q_a with sign * q_b
 
     class termination:
