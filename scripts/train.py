@@ -45,7 +45,7 @@ def parse(argv):
     p.add_argument("--critic_warmup", type=positive(int, zero=True), default=100, metavar="N",
                    help="with --init_from: the first N PPO updates train the fresh critic alone (the actor put back after "
                         "each), at a fixed learning rate of 1e-3; then the run's schedule applies (the adaptive one "
-                        "from its 1e-5 floor)")
+                        "from its 1e-5 floor); --resume of a run cut short during the warm-up finishes it")
     p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a task or PPO config value, e.g. rewards.late_stage_iteration=100 or policy.init_noise_std=0.2 (YAML value); "
                         "one entry of a mapping: rewards.weights.body_pos=[1,1] ([early, late] weights)")

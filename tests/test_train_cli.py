@@ -180,6 +180,45 @@ def test_critic_warmup_freezes_the_actor_then_lets_it_learn():
     assert moved(actor1, snap(alg.actor))
 
 
+def test_resume_finishes_an_interrupted_critic_warmup_and_takes_the_given_fixed_rate(tmp_path):
+    """A checkpoint written during the warm-up carries the updates left; --resume finishes them
+    (actor still frozen) and then runs the run's fixed rate, not the optimizer's stored 1e-3."""
+    import torch
+    from legged_srl.utils.ppo import CRITIC_WARMUP_LR, SrlRunner, rsl_rl_cfg
+    from legged_srl.utils.task_registry import task_registry
+
+    def runner(lr):
+        cfg, tcfg = task_registry.get_cfgs("go2_jump")
+        cfg.env.num_envs = 4
+        tcfg.algorithm.schedule, tcfg.algorithm.learning_rate = "fixed", lr
+        env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+        rcfg = rsl_rl_cfg(tcfg)
+        rcfg["num_steps_per_env"] = env.num_steps_per_env = 8
+        return SrlRunner(env, rcfg, log_dir=None, device="cpu")
+
+    first = runner(1e-6)
+    first.freeze_actor_for(3)
+    first.learn(1)
+    path = str(tmp_path / "model_0.pt")
+    first.save(path)
+    resumed = runner(2e-6)
+    resumed.load_checkpoint(path)
+    alg = resumed.alg
+    assert (alg.schedule, alg.optimizer.param_groups[0]["lr"]) == ("fixed", CRITIC_WARMUP_LR)
+    actor0 = [q.detach().clone() for q in alg.actor.parameters()]
+    resumed.learn(2)
+    assert all(torch.equal(x, y) for x, y in zip(actor0, alg.actor.parameters()))
+    assert alg.optimizer.param_groups[0]["lr"] == 2e-6
+    resumed.learn(1)
+    assert any(not torch.equal(x, y) for x, y in zip(actor0, alg.actor.parameters()))
+    # and a plain resume with a fixed schedule takes the rate it is given
+    path = str(tmp_path / "model_1.pt")
+    resumed.save(path)
+    again = runner(5e-6)
+    again.load_checkpoint(path)
+    assert again.alg.optimizer.param_groups[0]["lr"] == 5e-6
+
+
 def test_episode_logger_fills_the_buffers_rsl_rl_would():
     """EpisodeLogger keeps episode returns/lengths on the device and gathers them once per
     iteration; the 100-episode buffers must hold what rsl_rl's per-step Logger puts there."""

@@ -133,6 +133,7 @@ class SrlRunner(OnPolicyRunner):
         it stood after the warm-up before, and it climbs while the actor's KL allows)."""
         alg, update, left = self.alg, self.alg.update, [int(updates)]
         own = (alg.schedule, alg.learning_rate)
+        self._critic_warmup_left = left   # saved with each checkpoint: a resumed run finishes the warm-up
 
         def set_lr(schedule, lr):
             alg.schedule, alg.learning_rate = schedule, lr
@@ -162,6 +163,7 @@ class SrlRunner(OnPolicyRunner):
         infos = dict(infos or {})
         infos["common_step_counter"] = int(self.env.common_step_counter)
         infos["curriculum"] = self.env.curriculum_state()
+        infos["critic_warmup_left"] = int(getattr(self, "_critic_warmup_left", [0])[0])
         # written next to the target and renamed: a save cut short (a kill, a full disk) never
         # leaves a truncated model_*.pt for --resume to pick up
         tmp = path + ".tmp"
@@ -178,6 +180,15 @@ class SrlRunner(OnPolicyRunner):
         if infos and "common_step_counter" in infos:
             self.env.common_step_counter = int(infos["common_step_counter"])
         self.env.load_curriculum_state((infos or {}).get("curriculum"))
+        if self.alg.schedule == "fixed":
+            # rsl_rl's load takes the optimizer's stored rate; a fixed schedule runs the one given now
+            # (the command line's or the config's), as a resumed fine-tune at another rate expects
+            self.alg.learning_rate = float(self.cfg["algorithm"]["learning_rate"])
+            for group in self.alg.optimizer.param_groups:
+                group["lr"] = self.alg.learning_rate
+        left = int((infos or {}).get("critic_warmup_left", 0))
+        if left > 0:   # interrupted during an --init_from warm-up: finish it, then the run's schedule
+            self.freeze_actor_for(left)
         return infos
 
 
