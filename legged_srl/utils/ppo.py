@@ -64,6 +64,13 @@ CRITIC_WARMUP_LR = 1e-3
 ADAPTIVE_MIN_LR = 1e-5   # rsl_rl's adaptive schedule never goes below it (PPO.update)
 
 
+def set_learning_rate(alg, schedule, lr):
+    """PPO's schedule and rate, and its optimizer's (rsl_rl writes the optimizer only when adapting)."""
+    alg.schedule, alg.learning_rate = schedule, lr
+    for group in alg.optimizer.param_groups:
+        group["lr"] = lr
+
+
 class EpisodeLogger(Logger):
     """rsl_rl's Logger with its per-step episode bookkeeping kept on the device: the returns and
     lengths of finished episodes are gathered once per iteration (in ``log``) instead of with a host
@@ -108,6 +115,7 @@ class SrlRunner(OnPolicyRunner):
         self.logger = EpisodeLogger(log_dir=log_dir, cfg=self.cfg, env_cfg=self.env.cfg, num_envs=self.env.num_envs,
                                     is_distributed=self.is_distributed, gpu_world_size=self.gpu_world_size,
                                     gpu_global_rank=self.gpu_global_rank, device=self.device)
+        self._critic_warmup_left = [0]   # critic-only updates still to run (freeze_actor_for)
 
     def _configure_multi_gpu(self):
         """rsl_rl's set-up (NCCL, one GPU per rank) on GPUs; with --device cpu the same ranks over
@@ -134,14 +142,8 @@ class SrlRunner(OnPolicyRunner):
         alg, update, left = self.alg, self.alg.update, [int(updates)]
         own = (alg.schedule, alg.learning_rate)
         self._critic_warmup_left = left   # saved with each checkpoint: a resumed run finishes the warm-up
-
-        def set_lr(schedule, lr):
-            alg.schedule, alg.learning_rate = schedule, lr
-            for group in alg.optimizer.param_groups:
-                group["lr"] = lr
-
         if left[0] > 0:
-            set_lr("fixed", critic_lr)
+            set_learning_rate(alg, "fixed", critic_lr)
 
         def update_critic_first():
             if left[0] <= 0:
@@ -155,7 +157,7 @@ class SrlRunner(OnPolicyRunner):
                     for q, k in zip(alg.actor.parameters(), kept):
                         q.copy_(k)
                 if left[0] == 0:
-                    set_lr(own[0], ADAPTIVE_MIN_LR if own[0] == "adaptive" else own[1])
+                    set_learning_rate(alg, own[0], ADAPTIVE_MIN_LR if own[0] == "adaptive" else own[1])
 
         alg.update = update_critic_first
 
@@ -163,7 +165,7 @@ class SrlRunner(OnPolicyRunner):
         infos = dict(infos or {})
         infos["common_step_counter"] = int(self.env.common_step_counter)
         infos["curriculum"] = self.env.curriculum_state()
-        infos["critic_warmup_left"] = int(getattr(self, "_critic_warmup_left", [0])[0])
+        infos["critic_warmup_left"] = self._critic_warmup_left[0]
         # written next to the target and renamed: a save cut short (a kill, a full disk) never
         # leaves a truncated model_*.pt for --resume to pick up
         tmp = path + ".tmp"
@@ -183,9 +185,7 @@ class SrlRunner(OnPolicyRunner):
         if self.alg.schedule == "fixed":
             # rsl_rl's load takes the optimizer's stored rate; a fixed schedule runs the one given now
             # (the command line's or the config's), as a resumed fine-tune at another rate expects
-            self.alg.learning_rate = float(self.cfg["algorithm"]["learning_rate"])
-            for group in self.alg.optimizer.param_groups:
-                group["lr"] = self.alg.learning_rate
+            set_learning_rate(self.alg, "fixed", float(self.cfg["algorithm"]["learning_rate"]))
         left = int((infos or {}).get("critic_warmup_left", 0))
         if left > 0:   # interrupted during an --init_from warm-up: finish it, then the run's schedule
             self.freeze_actor_for(left)
