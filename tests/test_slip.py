@@ -132,6 +132,8 @@ def test_random_commands_per_jump(robot_cfg):
     ("damping", [1, 1, 1, 5.0, 1, 1], "state 2"),
     ("stiffness", [1, 1, 1], "one value per state"),
     ("mass", 0.0, "slip.mass"),
+    ("flight_tuck", -0.05, "slip.flight_tuck"),
+    ("flight_tuck", 1.0, "stand_height"),
 ])
 def test_bad_config_raises(robot_cfg, name, value, match):
     p = params(robot_cfg)
@@ -230,3 +232,34 @@ def test_per_env_stiffness_rows(robot_cfg, backend):
     np.testing.assert_allclose(p(rows)[0], p(base)[0], atol=1e-6)
     np.testing.assert_allclose(p(rows)[1], p(soft)[1], atol=1e-6)
     assert abs(p(rows)[1] - p(base)[1]).max() > 1e-3
+
+
+@pytest.mark.parametrize("backend", ["numpy", "torch"])
+def test_flight_tuck_lifts_the_feet_in_flight_and_leaves_the_mass_alone(robot_cfg, backend):
+    """slip.flight_tuck: the flight foot rises by up to the tuck (all of it at the apex), none at
+    take-off and touch-down; the mass, the states and every foot outside flight are untouched."""
+    tuck = 0.3 * robot_cfg.slip.stand_height
+    dist = robot_cfg.commands.jump_distance
+    plain = SlipFSM(robot_cfg.slip, 2, dist, backend=backend, seed=3)
+    tucked = SlipFSM(dict(params(robot_cfg), flight_tuck=tuck), 2, dist, backend=backend, seed=3)
+    a = lambda x: np.asarray(x, dtype=np.float64)  # noqa: E731
+    lift, flight = [], []
+    for _ in range(400):
+        plain.step(DT)
+        tucked.step(DT)
+        np.testing.assert_allclose(a(tucked.p_m), a(plain.p_m), atol=1e-9)
+        assert (a(tucked.state) == a(plain.state)).all()
+        fl = a(plain.state) == FLIGHT
+        dz = a(tucked.p_f)[:, 1] - a(plain.p_f)[:, 1]
+        np.testing.assert_allclose(a(tucked.p_f)[:, 0], a(plain.p_f)[:, 0], atol=1e-9)
+        assert (dz[~fl] == 0).all()
+        lift.append(dz[0])
+        flight.append(fl[0])
+    runs = np.split(np.arange(len(flight)), np.flatnonzero(np.diff(flight)) + 1)
+    flights = [r for r in runs if flight[r[0]] and r[-1] < len(flight) - 1]   # whole flights
+    assert len(flights) >= 2
+    for r in flights:
+        z = np.asarray(lift)[r]
+        assert z.min() >= -1e-9 and z.max() <= tuck + 1e-9
+        assert z.max() > 0.8 * tuck, "the foot never drawn up near the apex"
+        assert z[0] < 0.5 * tuck and z[-1] < 0.5 * tuck, "tucked at take-off or touch-down"

@@ -301,6 +301,14 @@ def test_play_runs_the_env_the_run_trained_in(tmp_path):
     assert facts["sim_dt"] == 0.0025 and facts["control_dt"] == 0.01 and facts["feedforward"] == "none"
     assert "control.attitude_servo = {'calf': [0.5, 0.0]} (task default {})" in r.stdout
     assert [g for g, nm in zip(facts["attitude_servo"]["gains"], facts["joint_names"]) if "calf" in nm] == [[0.5, 0.0]] * 4
+    # play.py --cfg: a value the run did not train with, over the run's own (the bundle carries it)
+    r = subprocess.run(play + ["--cfg", "slip.flight_tuck=0.05", "--cfg", "sim.dt=0.002"], capture_output=True, text=True,
+                       timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-2000:]
+    facts = yaml.safe_load((tmp_path / "bundle" / "deploy.yaml").read_text())
+    assert facts["slip"]["flight_tuck"] == 0.05 and facts["sim_dt"] == 0.002
+    r = subprocess.run(play + ["--cfg", "slip.tuck=0.05"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 2 and "has no key 'tuck'" in r.stderr and "Traceback" not in r.stderr
     # --resume continues that env too, but for what the command line sets (here the physics step)
     r = run("--task", "go2_jump", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
             "--resume", "--cfg", "sim.dt=0.005", "--cfg", "rewards.weights.termination=[1,1]")

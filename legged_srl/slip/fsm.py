@@ -17,7 +17,10 @@ force acts in flight (state 2). The states and their transitions (paper §3.2.1-
    1 acceleration  L_1 = L_0 + ``push_extension``, stiffer spring: drives the mass up and forward.
                    -> 2 when dL (vs. L_0) exceeds ``takeoff_extension``.
    2 flight        no force; the foot follows the mass and swings from its take-off offset to the
-                   landing offset (ahead by ``landing_lead_s`` * v_x, leg at ``stand_height``).
+                   landing offset (ahead by ``landing_lead_s`` * v_x, leg at ``stand_height``),
+                   drawn up by ``flight_tuck`` (m) at the apex: up over the rise, back down with the
+                   mass's height above touch-down, so the feet clear a step (the box's front face).
+                   The foot is massless: the tuck moves the foot targets, not the mass.
                    -> 3 when v_z < 0 and the foot reaches the landing height, or when the robot
                    itself has touched down (``touchdown``, set by the env; after ``min_flight_s``).
    3 landing       L_3 = leg length at touch-down, cushioning spring and damping.
@@ -44,6 +47,7 @@ INIT, CONTACT, ACCEL, FLIGHT, LANDING, RECOVERY = STATES
 PARAM_NAMES = ("mass", "gravity", "stand_height", "stiffness", "damping", "push_extension",
                "compress_min", "takeoff_extension", "landing_lead_s", "settle_pos", "settle_vel",
                "substeps", "lean_max", "calibration_points", "min_flight_s")
+OPTIONAL_PARAMS = {"flight_tuck": 0.0}   # bundles exported before a parameter existed run without it
 
 
 @dataclass
@@ -77,6 +81,8 @@ class SlipFSM:
         if missing:
             raise ValueError(f"slip config is missing {missing}")
         self.params = {k: get(k) for k in PARAM_NAMES}
+        for k, default in OPTIONAL_PARAMS.items():
+            self.params[k] = get(k) if (k in cfg if isinstance(cfg, dict) else hasattr(cfg, k)) else default
         p = self.params
         self.k = _state_params(p["stiffness"], "stiffness")
         self.c = _state_params(p["damping"], "damping")
@@ -86,7 +92,7 @@ class SlipFSM:
             if not float(p[name]) > 0:
                 raise ValueError(f"slip.{name} must be > 0, got {p[name]}")
         for name in ("push_extension", "compress_min", "takeoff_extension", "landing_lead_s",
-                     "settle_pos", "settle_vel", "lean_max"):
+                     "settle_pos", "settle_vel", "lean_max", "flight_tuck"):
             if not float(p[name]) >= 0:
                 raise ValueError(f"slip.{name} must be >= 0, got {p[name]}")
         if p["takeoff_extension"] >= p["push_extension"]:
@@ -97,6 +103,9 @@ class SlipFSM:
             raise ValueError(f"distance_range must satisfy 0 <= lo <= hi, got {distance_range}")
         self.m, self.g = float(p["mass"]), float(p["gravity"])
         self.h0 = float(p["stand_height"])
+        self.tuck = float(p["flight_tuck"])
+        if self.tuck >= self.h0:
+            raise ValueError(f"slip.flight_tuck ({self.tuck}) must be < slip.stand_height ({self.h0}): the leg cannot fold past the mass")
         self.n = int(num_envs)
         self.arr = Arrays(backend, device, dtype=np.float64 if backend == "numpy" else None)
         self.xp = self.arr.xp
@@ -239,6 +248,11 @@ class SlipFSM:
         s = (self.t_state / self.t_apex.clip(1e-3, None)).clip(0.0, 1.0)
         r_td = xp.stack([-float(self.params["landing_lead_s"]) * self.vx_takeoff, 0 * s + self.h0], -1)
         r = self.r_takeoff + s[:, None] * (r_td - self.r_takeoff)
+        if self.tuck > 0:   # 0 at take-off and touch-down, the whole tuck at the apex
+            above_td = self.p_m[:, 1] - self.landing_height - self.h0
+            down = (above_td / self.apex.clip(1e-3, None)).clip(0.0, 1.0)
+            fold = xp.where(self.t_state < self.t_apex, xp.sin(0.5 * math.pi * s), down)
+            r = r - self.tuck * xp.stack([0 * fold, fold], -1)
         self.p_f = xp.where(fl[:, None], self.p_m - r, self.p_f)
         self.apex = xp.where(fl, xp.maximum(self.apex, self.p_m[:, 1] - self.landing_height - self.h0), self.apex)
 

@@ -55,6 +55,7 @@ class LeggedRobotCfg(BaseConfig):
         lean_max = None
         calibration_points = 25
         min_flight_s = 0.1              # a robot touch-down ends the reference's flight only after this
+        flight_tuck = 0.0               # m the flight leg is drawn up at the apex (feet over a step; fsm.py)
         oscillator_period_s = None      # "w/o FSM" ablation
         oscillator_com_amplitude = None
         oscillator_leg_amplitude = None
