@@ -98,6 +98,10 @@ class Go2BoxJumpCfg(Go2JumpCfg):
         # 2.75 m/s) and comes down on extended legs. The previous 3700 N/m with 0.5 m peaked at
         # 0.56 m and touched down at CoM x = 0.26 m, the rear feet short of the box's front face.
         stiffness = [2500.0, 2800.0, 5500.0, 0.0, 2500.0, 2500.0]
+        # the feet drawn up 8 cm at the apex: the go2_jump policy, run on go2_jump's SLIP over a 0.1 m
+        # box, tripped on the front face with its front feet (32 envs x 999 steps, CPU: 103 falls;
+        # 42 with this tuck, 53 with 0.15 m; none either way without the box)
+        flight_tuck = 0.08
 
 
 class Go2JumpCfgPPO(LeggedRobotCfgPPO):
