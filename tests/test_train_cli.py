@@ -321,3 +321,24 @@ def test_play_runs_the_env_the_run_trained_in(tmp_path):
     assert "domain_rand.enabled = False (task default True); resuming with it" in r.stdout
     # its reward weights too, with the one weight the command line adds
     assert resumed["rewards"]["weights"]["body_pos"] == [0.5, 0.5] and resumed["rewards"]["weights"]["termination"] == [1, 1]
+
+
+def test_a_run_older_than_a_slip_parameter_rolls_out_and_resumes_without_it(capsys):
+    """slip.flight_tuck is a trained setting: a run's own value is kept, a run whose config predates the
+    parameter ran without it (0), a value given on the command line wins, no config changes nothing."""
+    from legged_srl.utils.config import trained_settings
+    from legged_srl.utils.task_registry import task_registry
+
+    def tuck(run_cfg, keep=()):
+        env_cfg, _ = task_registry.get_cfgs("go2_box_jump", None)
+        trained_settings(env_cfg, run_cfg, "rolling out", keep=keep)
+        return env_cfg.slip.flight_tuck
+
+    default = tuck({})
+    assert default == 0.08
+    assert tuck({"env": {"slip": {"mass": 15.0}}}) == 0.0
+    assert "slip.flight_tuck = 0.0 (task default 0.08)" in capsys.readouterr().out
+    assert tuck({"env": {"slip": {"flight_tuck": 0.15}}}) == 0.15
+    assert tuck({"env": {"slip": {"mass": 15.0}}}, keep=("slip.flight_tuck",)) == default
+    env_cfg, _ = task_registry.get_cfgs("go2_box_jump", None)
+    assert env_cfg.slip.flight_tuck == default   # the task's config untouched by the calls above

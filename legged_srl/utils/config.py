@@ -75,7 +75,7 @@ class BaseConfig:
 # what train.py's flags change in the env (--cfg sim.dt=..., --feedforward, --disable_reward) and what
 # a rollout, an export or a resumed run must keep: a run's config.yaml records them
 TRAINED_SETTINGS = (("sim", "dt"), ("control", "feedforward"), ("control", "attitude_servo"),
-                    ("control", "attitude_servo_states"), ("rewards", "disabled"))
+                    ("control", "attitude_servo_states"), ("rewards", "disabled"), ("slip", "flight_tuck"))
 # --resume continues the run's reward too (play.py and the export need none of it)
 RESUMED_REWARD_SETTINGS = tuple(("rewards", k) for k in ("weights", "late_stage_iteration", "only_positive_rewards",
                                                        "tracking_kernel", "velocity_error_scale", "sigma_velocity",
@@ -87,11 +87,15 @@ def trained_settings(env_cfg, run_cfg, doing, keep=(), settings=TRAINED_SETTINGS
     ("section.key" paths given on the command line), with a note for each that differs from the task's: an RL-only run
     (--feedforward none) rolled out, exported or resumed with the task's SLIP feedforward would get a
     motion it never trained with."""
+    from ..slip.fsm import OPTIONAL_PARAMS
+
     trained = run_cfg.get("env") or {}
     for section, key in settings:
-        if f"{section}.{key}" in keep or key not in (trained.get(section) or {}):
+        ran = trained.get(section) or {}
+        if f"{section}.{key}" in keep or not ran or (key not in ran and not (section == "slip" and key in OPTIONAL_PARAMS)):
             continue
-        value, default = trained[section][key], getattr(getattr(env_cfg, section), key)
+        # a SLIP parameter newer than the run: it ran without it
+        value, default = ran.get(key, OPTIONAL_PARAMS.get(key)), getattr(getattr(env_cfg, section), key)
         if section == "sim":
             value, default = float(value), float(default)
         elif isinstance(default, (list, tuple)):
