@@ -263,3 +263,17 @@ def test_flight_tuck_lifts_the_feet_in_flight_and_leaves_the_mass_alone(robot_cf
         assert z.min() >= -1e-9 and z.max() <= tuck + 1e-9
         assert z.max() > 0.8 * tuck, "the foot never drawn up near the apex"
         assert z[0] < 0.5 * tuck and z[-1] < 0.5 * tuck, "tucked at take-off or touch-down"
+
+
+def test_flight_tuck_same_on_numpy_and_torch(robot_cfg):
+    """The deploy runtime runs the FSM on numpy, training on torch: the tucked foot agrees."""
+    cfg = dict(params(robot_cfg), flight_tuck=0.3 * robot_cfg.slip.stand_height)
+    dist = robot_cfg.commands.jump_distance
+    fsms = [SlipFSM(cfg, 2, dist, backend=b, seed=3, fixed_lean=[0.01, 0.02]) for b in ("numpy", "torch")]
+    seen = 0
+    for _ in range(300):
+        for f in fsms:
+            f.step(DT)
+        seen += int((np.asarray(fsms[0].state) == FLIGHT).sum())
+        np.testing.assert_allclose(np.asarray(fsms[1].p_f, dtype=np.float64), fsms[0].p_f, atol=1e-5)
+    assert seen > 0
