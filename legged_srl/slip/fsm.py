@@ -77,12 +77,12 @@ class SlipFSM:
         the commanded jump distance, resampled per jump (lo == hi: fixed); calibration: a table from
         ``calibrate`` (computed when None); fixed_lean: (N,) leans used as they are (calibration runs)."""
         get = (lambda k: cfg[k]) if isinstance(cfg, dict) else (lambda k: getattr(cfg, k))
-        missing = [k for k in PARAM_NAMES if (k not in cfg if isinstance(cfg, dict) else not hasattr(cfg, k))]
+        has = (lambda k: k in cfg) if isinstance(cfg, dict) else (lambda k: hasattr(cfg, k))
+        missing = [k for k in PARAM_NAMES if not has(k)]
         if missing:
             raise ValueError(f"slip config is missing {missing}")
         self.params = {k: get(k) for k in PARAM_NAMES}
-        for k, default in OPTIONAL_PARAMS.items():
-            self.params[k] = get(k) if (k in cfg if isinstance(cfg, dict) else hasattr(cfg, k)) else default
+        self.params.update({k: get(k) if has(k) else default for k, default in OPTIONAL_PARAMS.items()})
         p = self.params
         self.k = _state_params(p["stiffness"], "stiffness")
         self.c = _state_params(p["damping"], "damping")
@@ -248,13 +248,13 @@ class SlipFSM:
         s = (self.t_state / self.t_apex.clip(1e-3, None)).clip(0.0, 1.0)
         r_td = xp.stack([-float(self.params["landing_lead_s"]) * self.vx_takeoff, 0 * s + self.h0], -1)
         r = self.r_takeoff + s[:, None] * (r_td - self.r_takeoff)
+        above_td = self.p_m[:, 1] - self.landing_height - self.h0   # the mass over its touch-down height
         if self.tuck > 0:   # 0 at take-off and touch-down, the whole tuck at the apex
-            above_td = self.p_m[:, 1] - self.landing_height - self.h0
             down = (above_td / self.apex.clip(1e-3, None)).clip(0.0, 1.0)
             fold = xp.where(self.t_state < self.t_apex, xp.sin(0.5 * math.pi * s), down)
             r = r - self.tuck * xp.stack([0 * fold, fold], -1)
         self.p_f = xp.where(fl[:, None], self.p_m - r, self.p_f)
-        self.apex = xp.where(fl, xp.maximum(self.apex, self.p_m[:, 1] - self.landing_height - self.h0), self.apex)
+        self.apex = xp.where(fl, xp.maximum(self.apex, above_td), self.apex)
 
     def _transitions(self):
         xp, p = self.xp, self.params

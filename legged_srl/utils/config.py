@@ -92,10 +92,15 @@ def trained_settings(env_cfg, run_cfg, doing, keep=(), settings=TRAINED_SETTINGS
     trained = run_cfg.get("env") or {}
     for section, key in settings:
         ran = trained.get(section) or {}
-        if f"{section}.{key}" in keep or not ran or (key not in ran and not (section == "slip" and key in OPTIONAL_PARAMS)):
+        if f"{section}.{key}" in keep or not ran:
             continue
-        # a SLIP parameter newer than the run: it ran without it
-        value, default = ran.get(key, OPTIONAL_PARAMS.get(key)), getattr(getattr(env_cfg, section), key)
+        if key in ran:
+            value = ran[key]
+        elif section == "slip" and key in OPTIONAL_PARAMS:   # a SLIP parameter newer than the run: it ran without it
+            value = OPTIONAL_PARAMS[key]
+        else:
+            continue
+        default = getattr(getattr(env_cfg, section), key)
         if section == "sim":
             value, default = float(value), float(default)
         elif isinstance(default, (list, tuple)):

@@ -179,14 +179,15 @@ class SrlRunner(OnPolicyRunner):
         except (OSError, RuntimeError, KeyError, EOFError, ValueError) as e:
             raise ValueError(f"checkpoint {path} could not be loaded ({type(e).__name__}: {str(e).splitlines()[0][:120]})")
         self.current_learning_iteration += 1
-        if infos and "common_step_counter" in infos:
-            self.env.common_step_counter = int(infos["common_step_counter"])
-        self.env.load_curriculum_state((infos or {}).get("curriculum"))
+        stored = infos or {}
+        if "common_step_counter" in stored:
+            self.env.common_step_counter = int(stored["common_step_counter"])
+        self.env.load_curriculum_state(stored.get("curriculum"))
         if self.alg.schedule == "fixed":
             # rsl_rl's load takes the optimizer's stored rate; a fixed schedule runs the one given now
             # (the command line's or the config's), as a resumed fine-tune at another rate expects
             set_learning_rate(self.alg, "fixed", float(self.cfg["algorithm"]["learning_rate"]))
-        left = int((infos or {}).get("critic_warmup_left", 0))
+        left = int(stored.get("critic_warmup_left", 0))
         if left > 0:   # interrupted during an --init_from warm-up: finish it, then the run's schedule
             self.freeze_actor_for(left)
         return infos
