@@ -145,8 +145,10 @@ def test_box_task_reference_lands_on_the_box():
     in its scene."""
     from legged_srl.slip.fsm import FLIGHT, LANDING
 
-    env = make_env("go2_box_jump", n=2, terrain={"box_curriculum": False})
+    env = make_env("go2_box_jump", n=2, terrain={"box_curriculum": False}, resync_touchdown=False)
     cfg = env.cfg
+    # the reference on its own clock, the untrained robot (zero actions) kept on however it falls
+    cfg.termination.max_pitch_deg = cfg.termination.max_roll_deg = 1e9
     assert env.model.geom("box").size[2] * 2 == pytest.approx(0.35)
     gen, before = env.ff.gen, []
     for _ in range(300):
@@ -163,8 +165,7 @@ def test_box_task_reference_lands_on_the_box():
 
 def test_box_reference_carries_all_four_feet_onto_the_box():
     """go2_box_jump's SLIP alone, landing at the box height: at touch-down the CoM is high enough
-    for extended legs and far enough ahead that the rear feet (hip x + the default pose's foot
-    offset behind it) come down past the box's front face, not into it."""
+    for extended legs over a foot past the box's front face."""
     from legged_srl.slip.fsm import FLIGHT, LANDING, SlipFSM
 
     cfg, _ = task_registry.get_cfgs("go2_box_jump")
@@ -179,12 +180,9 @@ def test_box_reference_carries_all_four_feet_onto_the_box():
         if int(gen.state[0]) == LANDING:
             break
     assert flew and int(gen.state[0]) == LANDING
-    com_x, com_z = float(gen.p_m[0, 0]), float(gen.p_m[0, 1])
-    rear_hip_x = min(h[0] for h in cfg.ik.hip_pos)
-    foot_behind_hip = 0.213 * (math.sin(0.8) + math.sin(0.8 - 1.5))   # thigh 0.8, calf -1.5 rad
-    rear_foot_x = com_x + rear_hip_x - foot_behind_hip
-    assert rear_foot_x > t.box_front_x + 0.022 + 0.03, (com_x, rear_foot_x)   # foot radius + 3 cm
-    assert com_z >= t.box_height + cfg.slip.stand_height - 0.02
+    # where the feet land: test_box_reference_clears_the_face_and_lands_on_the_box_at_every_level
+    assert float(gen.p_f[0, 0]) > t.box_front_x
+    assert float(gen.p_m[0, 1]) >= t.box_height + cfg.slip.stand_height - 0.02
     # and the jumps along its top for the rest of the episode stay on it (the terrain the env and
     # the reference assume is the box from its front face on)
     from legged_srl.sim.model import load_model
@@ -199,6 +197,42 @@ def test_box_reference_carries_all_four_feet_onto_the_box():
         gen.step(cfg.control.control_dt)
     assert float(box.pos[0] - box.size[0]) == pytest.approx(t.box_front_x)
     assert int(gen.jumps[0]) >= 5 and float(gen.p_m[0, 0]) + front_feet + float(gen.command[0]) < back
+
+
+def _box_levels_crossing(cfg):
+    """face_crossing of every curriculum level of a box task config: (clearance, touchdown_x, feet_x)."""
+    from legged_srl.slip.box import face_crossing, reference_levels
+    from legged_srl.slip.feedforward import make_feedforward
+    from legged_srl.slip.fsm import SlipFSM
+
+    t, dt = cfg.terrain, cfg.control.control_dt
+    gen = SlipFSM(cfg.slip, 1, cfg.commands.jump_distance, backend="numpy")
+    k_rows, leans, dists = reference_levels(gen, t, t.box_levels, dt)
+    feet_x = make_feedforward(cfg, 1, backend="numpy").nominal[:, 0]
+    heights = np.linspace(0.0, t.box_height, t.box_levels)
+    return (*face_crossing(gen.params, k_rows, leans, dists, heights, t, feet_x, dt), feet_x)
+
+
+def test_box_reference_clears_the_face_and_lands_on_the_box_at_every_level():
+    """The reference of every raised curriculum level passes its front feet over the box's face with
+    3 cm to spare (the SLIP is a pronk: the front feet leave the ground 0.18 m ahead of the CoM) and
+    lands its rear feet past the face by the foot radius + 3 cm: one jump carries the robot onto the
+    box, the reference never asks for a foot in the face. The previous scene (face 0.25 m ahead, no
+    flight tuck) fails this from 0.15 m up, and its rear feet landed before the face below that."""
+    cfg, _ = task_registry.get_cfgs("go2_box_jump")
+    clear, land, feet_x = _box_levels_crossing(cfg)
+    face = cfg.terrain.box_front_x
+    assert (feet_x > 0).sum() == 2 and (feet_x < 0).sum() == 2
+    raised = slice(1, None)   # level 0 is flush with the floor
+    assert np.all(clear[raised] > 0.03), clear
+    assert np.all(land[raised] > face + 0.022 + 0.03), land - face
+    cfg.terrain.box_front_x, cfg.slip.flight_tuck = 0.25, 0.0
+    cfg.terrain.start_push_stiffness, cfg.terrain.start_distance = 2900.0, 0.3
+    cfg.slip.stiffness, cfg.commands.jump_distance = [2500.0, 2800.0, 5500.0, 0.0, 2500.0, 2500.0], (0.8, 0.8)
+    old_clear, old_land, _ = _box_levels_crossing(cfg)
+    front = feet_x > 0
+    assert np.all(old_clear[3:, front] < 0), old_clear   # into the face from 0.15 m up
+    assert np.all(old_land[1:4, ~front] < 0.25), old_land   # the rear feet short of the face up to 0.15 m
 
 
 @pytest.mark.parametrize("backend", ["mujoco", "warp"])
@@ -235,7 +269,7 @@ def test_box_curriculum_moves_the_box_and_what_stands_on_it(backend):
 
 
 def test_box_curriculum_raises_the_reference_with_the_box():
-    """go2_box_jump's levels also step the reference from go2_jump's SLIP (push 2900 N/m, 0.3 m) to
+    """go2_box_jump's levels also step the reference from a long flat jump (push 3000 N/m, 0.65 m) to
     the box SLIP; a world takes its level's SLIP at its reset, the others keep theirs."""
     env = make_env("go2_box_jump", n=2)
     k_rows, leans, dists = env._ref_levels

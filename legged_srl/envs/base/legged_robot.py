@@ -25,6 +25,7 @@ from ...sim.assist import attitude_hold_torque, hold_inertia
 from ...sim.domain_rand import DomainRandomizer
 from ...sim.factory import make_sim
 from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
+from ...slip.box import reference_levels
 from ...slip.feedforward import attitude_servo, make_feedforward, servo_gains
 from ...slip.fsm import STATES
 from ...utils.config import by_joint_name
@@ -187,26 +188,10 @@ class LeggedRobot(VecEnv):
         self._set_box(torch.ones(n, dtype=torch.bool, device=self.device))
 
     def _reference_levels(self, terrain):
-        """The SLIP of each curriculum level: push stiffness and lean interpolated from the start
-        (terrain.start_push_stiffness, the lean of terrain.start_distance on that SLIP) to the task's
-        SLIP and top command; each level's command is its SLIP's simulated flat-ground distance, so
-        the landing-height lookup one command ahead stays right. (stiffness rows, leans, distances)."""
-        from ...slip.fsm import ACCEL, SlipFSM
-
-        gen, top = self.ff.gen, self.box_levels - 1
-        k_top = np.asarray(gen.k, dtype=np.float64)
-        k_start = k_top.copy()
-        k_start[ACCEL + 1] = float(terrain.start_push_stiffness)
-        lean_s, dist_s, _ = SlipFSM.calibrate(dict(gen.params, stiffness=list(k_start)))
-        lean0 = float(np.interp(float(terrain.start_distance), dist_s, lean_s))
-        lean1 = float(np.interp(gen.distance_range[1], gen.calib_distance, gen.calib_lean))
-        f = np.arange(self.box_levels) / top
-        k_rows = np.tile(k_start, (self.box_levels, 1))
-        k_rows[:, ACCEL + 1] = k_start[ACCEL + 1] + f * (k_top[ACCEL + 1] - k_start[ACCEL + 1])
-        leans = lean0 + f * (lean1 - lean0)
-        dists, _ = SlipFSM.one_jump(gen.params, leans, k_env=k_rows, control_dt=self.dt)
-        t = lambda x: torch.as_tensor(x, dtype=torch.float32, device=self.device)  # noqa: E731
-        return t(k_rows), t(leans), t(dists)
+        """The SLIP of each curriculum level (``legged_srl.slip.box.reference_levels``) as tensors:
+        (stiffness rows, leans, distances)."""
+        levels = reference_levels(self.ff.gen, terrain, self.box_levels, self.dt)
+        return tuple(torch.as_tensor(x, dtype=torch.float32, device=self.device) for x in levels)
 
     def _set_box(self, mask):
         self.box_height = torch.where(mask, self._box_heights[self.box_level], self.box_height)

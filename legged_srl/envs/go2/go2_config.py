@@ -70,38 +70,41 @@ class Go2JumpRandomCfg(Go2JumpCfg):
 
 
 class Go2BoxJumpCfg(Go2JumpCfg):
-    """Jump onto the 0.35 m box (front face 0.25 m ahead of the base), then on along its top."""
+    """Jump onto the 0.35 m box (front face 0.4 m ahead of the base), then on along its top."""
 
     class asset(Go2JumpCfg.asset):
         scene = "go2/scene_box.xml"
 
     class terrain(Go2JumpCfg.terrain):
-        box_front_x = 0.25
+        # far enough that the pronking reference's front feet, which leave the ground 0.18 m ahead of
+        # the CoM, rise past the box top before they reach the face, and near enough that one jump
+        # carries the rear feet onto it (python scripts/slip_reference.py --task go2_box_jump: every
+        # level's clearance and landing). At 0.25 m the reference's own front feet went into the face
+        # from level 3 (0.15 m) up, a 0.08 m tuck or none, and its rear feet landed short of it up to
+        # there: an H100 run's curriculum stalled at 0.17-0.18 m.
+        box_front_x = 0.4
         box_height = 0.35
         # the default preset's runs stopped jumping in front of the full box (apex 0.005 m at
         # iteration 468, one H100): start flush with the floor and raise the box as worlds land on it.
-        # Not enough on its own: a CPU run (64 envs, 1006 iterations, the previous 0.5 m reference)
-        # stood at level 0 too, before the box's front face.
         box_curriculum = True
-        # and the reference with it: go2_jump's SLIP (push 2900 N/m, 0.3 m) at level 0, the box SLIP
-        # below at the top
-        start_push_stiffness = 2900.0
-        start_distance = 0.3
+        # and the reference with it: level 0 a long flat jump (push 3000 N/m, 0.65 m: the rear feet
+        # land past the face), the box SLIP below at the top
+        start_push_stiffness = 3000.0
+        start_distance = 0.65
 
     class commands(Go2JumpCfg.commands):
-        # the flat-ground distance of this SLIP whose flight, cut short by the box, still carries
-        # the CoM 0.545 m forward before touch-down: the rear feet (0.21 m behind it) land on the box
-        jump_distance = (0.8, 0.8)
+        # the flat-ground distance of the box SLIP below (lean 0.022 m); cut short by the box, its
+        # flight carries the rear feet 0.08 m past the face
+        jump_distance = (0.85, 0.85)
 
     class slip(Go2JumpCfg.slip):
-        # a harder push: the CoM rises past box height + stand height (apex 0.74 m, take-off v_z
-        # 2.75 m/s) and comes down on extended legs. The previous 3700 N/m with 0.5 m peaked at
-        # 0.56 m and touched down at CoM x = 0.26 m, the rear feet short of the box's front face.
-        stiffness = [2500.0, 2800.0, 5500.0, 0.0, 2500.0, 2500.0]
-        # the feet drawn up 8 cm at the apex: the go2_jump policy, run on go2_jump's SLIP over a 0.1 m
-        # box, tripped on the front face with its front feet (32 envs x 999 steps, CPU: 103 falls;
-        # 42 with this tuck, 53 with 0.15 m; none either way without the box)
-        flight_tuck = 0.08
+        # a harder push: the CoM rises past box height + stand height (apex 0.50 m over the stand
+        # height on flat ground) and comes down on extended legs
+        stiffness = [2500.0, 2800.0, 5900.0, 0.0, 2500.0, 2500.0]
+        # the feet drawn up 12 cm at the apex so that the front feet clear the face (5 cm at the top
+        # level). The go2_jump policy, run on go2_jump's SLIP over a 0.1 m box 0.25 m ahead, tripped on
+        # the face with its front feet (32 envs x 999 steps, CPU: 103 falls; 42 with a 0.08 m tuck)
+        flight_tuck = 0.12
 
 
 class Go2JumpCfgPPO(LeggedRobotCfgPPO):

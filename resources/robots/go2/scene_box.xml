@@ -1,4 +1,4 @@
-<!-- Go2 on flat ground with a 0.35 m box ahead (the box-jump task: front face at x = 0.25 m, 10 m deep, so a 10 s episode of jumps along its top stays on it). -->
+<!-- Go2 on flat ground with a 0.35 m box ahead (the box-jump task: front face at x = 0.4 m, 10 m deep, so a 10 s episode of jumps along its top stays on it). -->
 <mujoco model="go2_box">
   <include file="go2.xml"/>
   <visual>
@@ -12,6 +12,6 @@
   <worldbody>
     <light pos="0 0 3" dir="0 0 -1" directional="true"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="grid" contype="1" conaffinity="1" condim="3" friction="1.0 0.02 0.01"/>
-    <geom name="box" type="box" pos="5.25 0 0.175" size="5.0 1.0 0.175" rgba="0.6 0.5 0.4 1" contype="1" conaffinity="1" condim="3" friction="1.0 0.02 0.01"/>
+    <geom name="box" type="box" pos="5.4 0 0.175" size="5.0 1.0 0.175" rgba="0.6 0.5 0.4 1" contype="1" conaffinity="1" condim="3" friction="1.0 0.02 0.01"/>
   </worldbody>
 </mujoco>
