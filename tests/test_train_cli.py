@@ -335,9 +335,9 @@ def test_a_run_older_than_a_slip_parameter_rolls_out_and_resumes_without_it(caps
         return env_cfg.slip.flight_tuck
 
     default = tuck({})
-    assert default == 0.08
+    assert default == 0.12
     assert tuck({"env": {"slip": {"mass": 15.0}}}) == 0.0
-    assert "slip.flight_tuck = 0.0 (task default 0.08)" in capsys.readouterr().out
+    assert "slip.flight_tuck = 0.0 (task default 0.12)" in capsys.readouterr().out
     assert tuck({"env": {"slip": {"flight_tuck": 0.15}}}) == 0.15
     assert tuck({"env": {"slip": {"mass": 15.0}}}, keep=("slip.flight_tuck",)) == default
     env_cfg, _ = task_registry.get_cfgs("go2_box_jump", None)
