@@ -45,34 +45,28 @@ def main(argv=None):
                   f"{touchdown[0]:>15.3f}, {touchdown[1]:.3f}")
             command = float(fsm.command[0])
     if box and cfg.terrain.box_curriculum and cfg.terrain.start_push_stiffness is not None:
-        print_levels(cfg, fsm)
+        print_levels(cfg)
     return 0
 
 
-def print_levels(cfg, fsm):
+def print_levels(cfg):
     """Each curriculum level's first jump from x = 0: the front and rear feet's height over the box
     top where they pass its face in flight, and where they land, from the face on."""
     import numpy as np
 
-    from legged_srl.slip.box import face_crossing, reference_levels
-    from legged_srl.slip.feedforward import make_feedforward
+    from legged_srl.slip.box import curriculum_crossings
 
-    t, dt = cfg.terrain, cfg.control.control_dt
-    levels = int(t.box_levels)
-    k_rows, leans, dists = reference_levels(fsm, t, levels, dt)
-    heights = np.linspace(0.0, float(t.box_height), levels)
-    feet_x = make_feedforward(cfg, 1, backend="numpy").nominal[:, 0]
-    clear, land = face_crossing(fsm.params, k_rows, leans, dists, heights, t, feet_x, dt)
-    front, rear = feet_x >= 0, feet_x < 0
+    c, face = curriculum_crossings(cfg), cfg.terrain.box_front_x
+    front, rear = c.feet_x >= 0, c.feet_x < 0
     print("\ncurriculum levels: the feet over the face in flight (m over the box top; '-': they do not "
           "pass it in flight) and their touch-down x past the face (m)")
     print(f"{'level':>5} {'box (m)':>8} {'push (N/m)':>11} {'command (m)':>12} {'front over':>11} "
           f"{'rear over':>10} {'front land':>11} {'rear land':>10}")
     fmt = lambda v: f"{v:+.3f}" if np.isfinite(v) else "-"  # noqa: E731
-    for i in range(levels):
-        print(f"{i:>5} {heights[i]:>8.3f} {k_rows[i, 2]:>11.0f} {dists[i]:>12.3f} "
-              f"{fmt(np.min(clear[i, front])):>11} {fmt(np.min(clear[i, rear])):>10} "
-              f"{np.min(land[i, front]) - t.box_front_x:>+11.3f} {np.min(land[i, rear]) - t.box_front_x:>+10.3f}")
+    for i in range(len(c.heights)):
+        print(f"{i:>5} {c.heights[i]:>8.3f} {c.k_rows[i, 2]:>11.0f} {c.commands[i]:>12.3f} "
+              f"{fmt(np.min(c.clearance[i, front])):>11} {fmt(np.min(c.clearance[i, rear])):>10} "
+              f"{np.min(c.touchdown_x[i, front]) - face:>+11.3f} {np.min(c.touchdown_x[i, rear]) - face:>+10.3f}")
 
 
 if __name__ == "__main__":

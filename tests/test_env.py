@@ -199,28 +199,17 @@ def test_box_reference_carries_all_four_feet_onto_the_box():
     assert int(gen.jumps[0]) >= 5 and float(gen.p_m[0, 0]) + front_feet + float(gen.command[0]) < back
 
 
-def _box_levels_crossing(cfg):
-    """face_crossing of every curriculum level of a box task config: (clearance, touchdown_x, feet_x)."""
-    from legged_srl.slip.box import face_crossing, reference_levels
-    from legged_srl.slip.feedforward import make_feedforward
-    from legged_srl.slip.fsm import SlipFSM
-
-    t, dt = cfg.terrain, cfg.control.control_dt
-    gen = SlipFSM(cfg.slip, 1, cfg.commands.jump_distance, backend="numpy")
-    k_rows, leans, dists = reference_levels(gen, t, t.box_levels, dt)
-    feet_x = make_feedforward(cfg, 1, backend="numpy").nominal[:, 0]
-    heights = np.linspace(0.0, t.box_height, t.box_levels)
-    return (*face_crossing(gen.params, k_rows, leans, dists, heights, t, feet_x, dt), feet_x)
-
-
 def test_box_reference_clears_the_face_and_lands_on_the_box_at_every_level():
     """The reference of every raised curriculum level passes its front feet over the box's face with
     3 cm to spare (the SLIP is a pronk: the front feet leave the ground 0.18 m ahead of the CoM) and
     lands its rear feet past the face by the foot radius + 3 cm: one jump carries the robot onto the
     box, the reference never asks for a foot in the face. The previous scene (face 0.25 m ahead, no
     flight tuck) fails this from 0.15 m up, and its rear feet landed before the face below that."""
+    from legged_srl.slip.box import curriculum_crossings
+
     cfg, _ = task_registry.get_cfgs("go2_box_jump")
-    clear, land, feet_x = _box_levels_crossing(cfg)
+    c = curriculum_crossings(cfg)
+    clear, land, feet_x = c.clearance, c.touchdown_x, c.feet_x
     face = cfg.terrain.box_front_x
     assert (feet_x > 0).sum() == 2 and (feet_x < 0).sum() == 2
     raised = slice(1, None)   # level 0 is flush with the floor
@@ -229,7 +218,8 @@ def test_box_reference_clears_the_face_and_lands_on_the_box_at_every_level():
     cfg.terrain.box_front_x, cfg.slip.flight_tuck = 0.25, 0.0
     cfg.terrain.start_push_stiffness, cfg.terrain.start_distance = 2900.0, 0.3
     cfg.slip.stiffness, cfg.commands.jump_distance = [2500.0, 2800.0, 5500.0, 0.0, 2500.0, 2500.0], (0.8, 0.8)
-    old_clear, old_land, _ = _box_levels_crossing(cfg)
+    old = curriculum_crossings(cfg)
+    old_clear, old_land = old.clearance, old.touchdown_x
     front = feet_x > 0
     assert np.all(old_clear[3:, front] < 0), old_clear   # into the face from 0.15 m up
     assert np.all(old_land[1:4, ~front] < 0.25), old_land   # the rear feet short of the face up to 0.15 m

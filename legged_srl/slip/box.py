@@ -8,10 +8,19 @@ ahead of the CoM and must rise past the box top before they reach its face, and 
 the rear feet past the face. ``face_crossing`` measures both for each level, so a scene (face
 distance, tuck, SLIP) that makes the reference itself trip on the box is seen before any training.
 """
+from typing import NamedTuple
+
 import numpy as np
 
 from ..utils.metrics import ground_height
 from .fsm import ACCEL, FLIGHT, SlipFSM
+
+
+def level_heights(terrain, levels):
+    """The box height of each of ``levels`` curriculum levels, flush (0) to ``terrain.box_height``;
+    one level: the full box."""
+    full = float(terrain.box_height)
+    return np.linspace(0.0, full, levels) if levels > 1 else np.full(1, full)
 
 
 def reference_levels(gen, terrain, levels, control_dt):
@@ -41,7 +50,7 @@ def face_crossing(params, k_rows, leans, commands, heights, terrain, feet_x, con
     its height over the box top where it passes the front face in flight (nan where it does not pass
     it in flight: it lands before the face, or starts past it) and its x at the touch-down.
     -> (clearance (L, legs), touchdown_x (L, legs))."""
-    n, feet_x = len(leans), np.asarray(feet_x, dtype=np.float64)
+    n, feet_x, commands = len(leans), np.asarray(feet_x, dtype=np.float64), np.asarray(commands)
     fsm = SlipFSM(params, n, backend="numpy", fixed_lean=np.asarray(leans, dtype=np.float64))
     fsm.k_env = np.asarray(k_rows, dtype=np.float64)
     heights, face = np.asarray(heights, dtype=np.float64), float(terrain.box_front_x)
@@ -49,7 +58,7 @@ def face_crossing(params, k_rows, leans, commands, heights, terrain, feet_x, con
     touchdown = np.full((n, len(feet_x)), np.nan)
     for _ in range(int(horizon_s / control_dt)):
         was_flight, before = fsm.state == FLIGHT, fsm.p_f.copy()
-        fsm.landing_height = ground_height(fsm.p_f[:, 0] + np.asarray(commands), terrain, heights)
+        fsm.landing_height = ground_height(fsm.p_f[:, 0] + commands, terrain, heights)
         fsm.step(control_dt)
         x0, x1 = before[:, :1] + feet_x, fsm.p_f[:, :1] + feet_x   # (L, legs)
         flying = (was_flight | (fsm.state == FLIGHT))[:, None]
@@ -63,3 +72,28 @@ def face_crossing(params, k_rows, leans, commands, heights, terrain, feet_x, con
     if np.isnan(touchdown).any():
         raise ValueError(f"slip: no touch-down within {horizon_s} s at levels {np.where(np.isnan(touchdown[:, 0]))[0]}")
     return np.where(np.isinf(clearance), np.nan, clearance), touchdown
+
+
+class Crossings(NamedTuple):
+    """Each curriculum level's SLIP and how its first jump passes the box's face (``curriculum_crossings``)."""
+    k_rows: np.ndarray      # (L, 6) stiffness per state
+    commands: np.ndarray    # (L,) m
+    heights: np.ndarray     # (L,) box height, m
+    feet_x: np.ndarray      # (legs,) each real foot's x offset from the virtual foot, m
+    clearance: np.ndarray   # (L, legs) m over the box top at the face; nan: not passed in flight
+    touchdown_x: np.ndarray  # (L, legs) m
+
+
+def curriculum_crossings(cfg):
+    """``face_crossing`` of every level of a box task config's curriculum, the real feet at the
+    stand pose's offsets (the feedforward's nominal feet)."""
+    from .feedforward import make_feedforward
+
+    t, dt = cfg.terrain, cfg.control.control_dt
+    gen = SlipFSM(cfg.slip, 1, tuple(cfg.commands.jump_distance), backend="numpy")
+    levels = int(t.box_levels)
+    k_rows, leans, dists = reference_levels(gen, t, levels, dt)
+    heights = level_heights(t, levels)
+    feet_x = make_feedforward(cfg, 1, backend="numpy").nominal[:, 0]
+    clearance, touchdown = face_crossing(gen.params, k_rows, leans, dists, heights, t, feet_x, dt)
+    return Crossings(k_rows, dists, heights, feet_x, clearance, touchdown)

@@ -25,7 +25,7 @@ from ...sim.assist import attitude_hold_torque, hold_inertia
 from ...sim.domain_rand import DomainRandomizer
 from ...sim.factory import make_sim
 from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
-from ...slip.box import reference_levels
+from ...slip.box import level_heights, reference_levels
 from ...slip.feedforward import attitude_servo, make_feedforward, servo_gains
 from ...slip.fsm import STATES
 from ...utils.config import by_joint_name
@@ -179,9 +179,8 @@ class LeggedRobot(VecEnv):
             raise ValueError(f"terrain.box_levels must be >= 1, got {terrain.box_levels}")
         top = self.box_levels - 1
         self.box_level = torch.full((n,), 0 if terrain.box_curriculum else top, dtype=torch.long, device=self.device)
-        full = float(terrain.box_height)
-        self._box_heights = torch.linspace(0.0, full, self.box_levels, device=self.device) if top else \
-            torch.full((1,), full, device=self.device)
+        self._box_heights = torch.as_tensor(level_heights(terrain, self.box_levels), dtype=torch.float32,
+                                            device=self.device)
         self.box_height = torch.zeros(n, device=self.device)
         self._ref_levels = self._reference_levels(terrain) if self.box_levels > 1 and \
             terrain.start_push_stiffness is not None and hasattr(self.ff.gen, "k_env") else None
