@@ -29,10 +29,11 @@ def test_benchmark_measures_both_cpu_backends_and_the_ppo_breakdown(tmp_path):
         parts = row["ppo_iteration_ms"]
         assert set(parts) == {"act", "env_step", "store", "returns", "update"}
         assert all(v >= 0 for v in parts.values()) and parts["env_step"] > 0 and parts["update"] > 0
-        # the parts are the learn loop's own calls: they add up to about one learn() iteration
-        # (loose bounds: one iteration each, on a shared machine)
+        # the parts are the learn loop's own calls, so they add up to about one learn() iteration.
+        # Not a timing: the two are single iterations timed apart on a shared machine, so the bounds
+        # only catch a wrong unit (s for ms: 1000x) or a wrong count of steps per iteration (24x).
         learn_ms = 1e3 * steps * row["num_envs"] / row["ppo_env_steps_per_s"]
-        assert 0.25 * learn_ms < sum(parts.values()) < 4 * learn_ms
+        assert 0.1 * learn_ms < sum(parts.values()) < 10 * learn_ms
     assert "ms per PPO iteration" in r.stdout
     # the SLIP FSM + IK alone, once per (task, envs): on torch and on numpy
     ff = rows["mujoco"]["feedforward_ms"]
