@@ -342,3 +342,23 @@ def test_a_run_older_than_a_slip_parameter_rolls_out_and_resumes_without_it(caps
     assert tuck({"env": {"slip": {"mass": 15.0}}}, keep=("slip.flight_tuck",)) == default
     env_cfg, _ = task_registry.get_cfgs("go2_box_jump", None)
     assert env_cfg.slip.flight_tuck == default   # the task's config untouched by the calls above
+
+
+def test_every_control_and_slip_value_is_kept_by_rollouts_exports_and_resumes(capsys):
+    """The feedforward and control a policy trained against are made of the control and slip
+    sections: each key of both is a trained setting (a key added to either must be listed), and a
+    run's own value, e.g. the touch-down re-sync switched off, replaces the task's."""
+    from legged_srl.envs.base.legged_robot_config import LeggedRobotCfg
+    from legged_srl.utils.config import TRAINED_SETTINGS, trained_settings
+    from legged_srl.utils.task_registry import task_registry
+
+    for section in ("control", "slip"):
+        keys = {k for k in vars(getattr(LeggedRobotCfg, section)) if not k.startswith("_")}
+        assert keys == {k for s, k in TRAINED_SETTINGS if s == section}, section
+    env_cfg, _ = task_registry.get_cfgs("x02_jump", None)
+    assert env_cfg.control.resync_touchdown is True
+    trained_settings(env_cfg, {"env": {"control": {"resync_touchdown": False}, "slip": {"stiffness": [1, 2, 3, 0, 4, 5]},
+                                       "commands": {"jump_distance": [0.1, 0.3]}}}, "rolling out")
+    assert env_cfg.control.resync_touchdown is False and env_cfg.slip.stiffness == [1, 2, 3, 0, 4, 5]
+    assert list(env_cfg.commands.jump_distance) == [0.1, 0.3]
+    assert "control.resync_touchdown = False (task default True); rolling out with it" in capsys.readouterr().out

@@ -72,10 +72,17 @@ class BaseConfig:
                 BaseConfig._init_members(inst)
 
 
-# what train.py's flags change in the env (--cfg sim.dt=..., --feedforward, --disable_reward) and what
-# a rollout, an export or a resumed run must keep: a run's config.yaml records them
-TRAINED_SETTINGS = (("sim", "dt"), ("control", "feedforward"), ("control", "attitude_servo"),
-                    ("control", "attitude_servo_states"), ("rewards", "disabled"), ("slip", "flight_tuck"))
+# what train.py's flags change in the env (--cfg sim.dt=..., --feedforward, --disable_reward, any
+# control.* or slip.* value) and what a rollout, an export or a resumed run must keep, since the
+# feedforward and the control the policy learned against are made of them: a run's config.yaml
+# records them. Every key of the control and slip sections (tests/test_train_cli.py checks the lists).
+CONTROL_KEYS = ("control_dt", "k_b_deg", "feedforward", "resync_touchdown", "attitude_servo", "attitude_servo_states")
+SLIP_KEYS = ("mass", "gravity", "stand_height", "stiffness", "damping", "push_extension", "compress_min",
+             "takeoff_extension", "landing_lead_s", "settle_pos", "settle_vel", "substeps", "lean_max",
+             "calibration_points", "min_flight_s", "flight_tuck", "oscillator_period_s", "oscillator_com_amplitude",
+             "oscillator_leg_amplitude")
+TRAINED_SETTINGS = ((("sim", "dt"), ("rewards", "disabled"), ("commands", "jump_distance"))
+                    + tuple(("control", k) for k in CONTROL_KEYS) + tuple(("slip", k) for k in SLIP_KEYS))
 # --resume continues the run's reward too (play.py and the export need none of it)
 RESUMED_REWARD_SETTINGS = tuple(("rewards", k) for k in ("weights", "late_stage_iteration", "only_positive_rewards",
                                                        "tracking_kernel", "velocity_error_scale", "sigma_velocity",
