@@ -346,16 +346,16 @@ def test_a_run_older_than_a_slip_parameter_rolls_out_and_resumes_without_it(caps
 
 def test_every_control_and_slip_value_is_kept_by_rollouts_exports_and_resumes(capsys):
     """The feedforward and control a policy trained against are made of the control and slip
-    sections: each key of both is a trained setting (a key added to either must be listed), and a
+    sections: each key of both is a trained setting (a key added to either is one too), and a
     run's own value, e.g. the touch-down re-sync switched off, replaces the task's."""
     from legged_srl.envs.base.legged_robot_config import LeggedRobotCfg
-    from legged_srl.utils.config import TRAINED_SETTINGS, trained_settings
+    from legged_srl.utils.config import trained_keys, trained_settings
     from legged_srl.utils.task_registry import task_registry
 
+    env_cfg, _ = task_registry.get_cfgs("x02_jump", None)
     for section in ("control", "slip"):
         keys = {k for k in vars(getattr(LeggedRobotCfg, section)) if not k.startswith("_")}
-        assert keys == {k for s, k in TRAINED_SETTINGS if s == section}, section
-    env_cfg, _ = task_registry.get_cfgs("x02_jump", None)
+        assert keys == {k for s, k in trained_keys(env_cfg) if s == section}, section
     assert env_cfg.control.resync_touchdown is True
     trained_settings(env_cfg, {"env": {"control": {"resync_touchdown": False}, "slip": {"stiffness": [1, 2, 3, 0, 4, 5]},
                                        "commands": {"jump_distance": [0.1, 0.3]}}}, "rolling out")

@@ -75,14 +75,16 @@ class BaseConfig:
 # what train.py's flags change in the env (--cfg sim.dt=..., --feedforward, --disable_reward, any
 # control.* or slip.* value) and what a rollout, an export or a resumed run must keep, since the
 # feedforward and the control the policy learned against are made of them: a run's config.yaml
-# records them. Every key of the control and slip sections (tests/test_train_cli.py checks the lists).
-CONTROL_KEYS = ("control_dt", "k_b_deg", "feedforward", "resync_touchdown", "attitude_servo", "attitude_servo_states")
-SLIP_KEYS = ("mass", "gravity", "stand_height", "stiffness", "damping", "push_extension", "compress_min",
-             "takeoff_extension", "landing_lead_s", "settle_pos", "settle_vel", "substeps", "lean_max",
-             "calibration_points", "min_flight_s", "flight_tuck", "oscillator_period_s", "oscillator_com_amplitude",
-             "oscillator_leg_amplitude")
-TRAINED_SETTINGS = ((("sim", "dt"), ("rewards", "disabled"), ("commands", "jump_distance"))
-                    + tuple(("control", k) for k in CONTROL_KEYS) + tuple(("slip", k) for k in SLIP_KEYS))
+# records them. Of TRAINED_SECTIONS, every key the task's config has.
+TRAINED_SETTINGS = (("sim", "dt"), ("rewards", "disabled"), ("commands", "jump_distance"))
+TRAINED_SECTIONS = ("control", "slip")
+
+
+def trained_keys(env_cfg, settings=TRAINED_SETTINGS, sections=TRAINED_SECTIONS):
+    """``settings`` and every (section, key) of env_cfg's ``sections``."""
+    return tuple(settings) + tuple((s, k) for s in sections for k in dir(getattr(env_cfg, s)) if not k.startswith("_"))
+
+
 # --resume continues the run's reward too (play.py and the export need none of it)
 RESUMED_REWARD_SETTINGS = tuple(("rewards", k) for k in ("weights", "late_stage_iteration", "only_positive_rewards",
                                                        "tracking_kernel", "velocity_error_scale", "sigma_velocity",
@@ -97,7 +99,7 @@ def trained_settings(env_cfg, run_cfg, doing, keep=(), settings=TRAINED_SETTINGS
     from ..slip.fsm import OPTIONAL_PARAMS
 
     trained = run_cfg.get("env") or {}
-    for section, key in settings:
+    for section, key in trained_keys(env_cfg, settings):
         ran = trained.get(section) or {}
         if f"{section}.{key}" in keep or not ran:
             continue
