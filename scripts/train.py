@@ -181,6 +181,11 @@ def main(argv=None):
         # worlds in step, time-outs come in one burst every 1000 steps and the mean episode length
         # (rsl_rl: the last 100 finished episodes) saw-tooths with that period between the bursts
         runner.learn(train_cfg.runner.max_iterations, init_at_random_ep_len=True)
+        if torch.distributed.is_initialized():
+            # torchrun: every rank waits for rank 0's last save, then the ranks leave the group
+            # together (a rank that exits alone leaves the others' gloo/NCCL sockets to its teardown)
+            torch.distributed.barrier()
+            torch.distributed.destroy_process_group()
     except KeyboardInterrupt:
         if log_dir:
             print("\ninterrupted: writing a checkpoint ...", flush=True)

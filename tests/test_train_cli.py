@@ -145,7 +145,8 @@ def test_torchrun_two_ranks_on_the_cpu():
     r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node=2", TRAIN,
                         "--task", "go2_jump", "--num_envs", "8", "--max_iterations", "2", "--device", "cpu",
                         "--experiment_name", exp], capture_output=True, text=True, timeout=600, cwd=ROOT)
-    assert r.returncode == 0, r.stderr[-2000:]
+    # each rank's own error comes before torchrun's summary of the failure: keep both
+    assert r.returncode == 0, r.stderr[:3000] + "\n...\n" + r.stderr[-1500:]
     new = [d for d in runs(exp) if os.path.isfile(os.path.join(d, "model_1.pt"))]
     assert new, r.stdout[-2000:]
     assert "Total steps: 768" in r.stdout   # 2 iterations x 24 steps x 8 envs x 2 ranks
