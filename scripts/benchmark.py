@@ -18,7 +18,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from legged_srl.utils.cli import ArgumentParser, apply_overrides, positive  # noqa: E402
+from legged_srl.utils.cli import ArgumentParser, add_cfg_arg, apply_overrides, positive  # noqa: E402
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
 
 
@@ -146,8 +146,7 @@ def main(argv=None):
     p.add_argument("--feedforward", action="store_true",
                    help="also time the SLIP FSM + IK alone per control step, on torch and on numpy")
     p.add_argument("--json", help="write the results to this file")
-    p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                   help="override a task or PPO config value, as in train.py (e.g. sim.njmax=48)")
+    add_cfg_arg(p, help="override a task or PPO config value, as in train.py (e.g. sim.njmax=48)")
     args = p.parse_args(argv)
     import torch
 
@@ -180,7 +179,10 @@ def main(argv=None):
                 env_cfg, train_cfg = task_registry.get_cfgs(task)
                 env_cfg.env.num_envs = n
                 apply_overrides(env_cfg, train_cfg, args.cfg, p)
-                env = task_registry.get_env_class(task)(env_cfg, sim_backend=sim, sim_device=device)
+                try:
+                    env = task_registry.get_env_class(task)(env_cfg, sim_backend=sim, sim_device=device)
+                except ValueError as e:   # a --cfg the env refuses
+                    p.error(str(e))
                 row = {"task": task, "sim": sim, "num_envs": n,
                        "physics_steps_per_s": physics_rate(env, args.seconds),
                        "env_steps_per_s": env_rate(env, args.seconds)}

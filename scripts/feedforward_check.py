@@ -16,7 +16,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from legged_srl.utils.cli import ArgumentParser  # noqa: E402
+from legged_srl.utils.cli import ArgumentParser, add_cfg_arg, apply_overrides  # noqa: E402
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
 
 
@@ -26,10 +26,12 @@ def main(argv=None):
     parser.add_argument("--steps", type=int, default=110, help="control steps (the first jump: ~100)")
     parser.add_argument("--hold_attitude", type=float, default=0.0, metavar="W",
                         help="hold the trunk level with an outside PD torque of natural frequency W rad/s (0: off)")
+    add_cfg_arg(parser)
     args = parser.parse_args(argv)
     if not 0 <= args.hold_attitude <= 50:
         parser.error(f"--hold_attitude must be in [0, 50] rad/s, got {args.hold_attitude}")
-    cfg = task_registry.get_cfgs(args.task, parser)[0]
+    cfg, train_cfg = task_registry.get_cfgs(args.task, parser)
+    apply_overrides(cfg, train_cfg, args.cfg, parser)
     import mujoco
     import numpy as np
 
@@ -40,11 +42,14 @@ def main(argv=None):
     from legged_srl.slip.feedforward import make_feedforward
     from legged_srl.slip.fsm import ACCEL
 
-    m = load_model(cfg)
+    try:
+        m = load_model(cfg)
+        ff = make_feedforward(cfg, 1, backend="numpy")
+    except ValueError as e:   # a --cfg the model or the SLIP cannot run (e.g. a command past its reach)
+        parser.error(str(e))
     d = mujoco.MjData(m)
     d.qpos[:] = default_qpos(m, cfg)
     mujoco.mj_forward(m, d)
-    ff = make_feedforward(cfg, 1, backend="numpy")
     ff.gen.reset(None, foot_x=np.array([d.subtree_com[0][0]]), ground_height=0.0)
     qadr, _ = joint_qpos_adr(m)
     dt = cfg.control.control_dt

@@ -18,7 +18,7 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from legged_srl import LOGS_DIR  # noqa: E402
-from legged_srl.utils.cli import ArgumentParser, add_legged_gym_args, apply_overrides  # noqa: E402
+from legged_srl.utils.cli import ArgumentParser, add_cfg_arg, add_legged_gym_args, apply_overrides  # noqa: E402
 from legged_srl.utils.config import trained_settings  # noqa: E402
 from legged_srl.utils.curves import run_config  # noqa: E402
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
@@ -43,9 +43,8 @@ def main(argv=None):
     p.add_argument("--bundle", help="also write the bundle to this folder (e.g. deploy/policies/go2_jump)")
     p.add_argument("--no_domain_rand", action="store_true")
     p.add_argument("--video", action="store_true", help="render world 0 to <run>/play/play.mp4")
-    p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                   help="roll out under a task config value the run did not train with, as in train.py "
-                        "(e.g. terrain.box_height=0.1); applied after the run's own settings")
+    add_cfg_arg(p, help="roll out under a task config value the run did not train with, as in train.py "
+                    "(e.g. terrain.box_height=0.1); applied after the run's own settings")
     args = p.parse_args(argv)
     if args.video:
         from legged_srl.utils.video import choose_gl
@@ -77,7 +76,10 @@ def main(argv=None):
     run_cfg = run_config(run_dir)
     trained_settings(env_cfg, run_cfg, "rolling out")
     apply_overrides(env_cfg, train_cfg, args.cfg, p)
-    env = task_registry.get_env_class(args.task)(env_cfg, sim_backend=args.sim, sim_device=device)
+    try:
+        env = task_registry.get_env_class(args.task)(env_cfg, sim_backend=args.sim, sim_device=device)
+    except ValueError as e:   # a config the env refuses (--cfg, or the run's own)
+        p.error(str(e))
     trained_gains(env, run_dir, run_cfg)
     cfg = rsl_rl_cfg(train_cfg)
     env.num_steps_per_env = cfg["num_steps_per_env"]

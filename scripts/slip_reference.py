@@ -10,7 +10,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from legged_srl.utils.cli import ArgumentParser  # noqa: E402
+from legged_srl.utils.cli import ArgumentParser, add_cfg_arg, apply_overrides  # noqa: E402
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
 
 
@@ -18,13 +18,18 @@ def main(argv=None):
     parser = ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--task", default="x02_jump", help=f"one of {', '.join(task_registry.names())}")
     parser.add_argument("--seconds", type=float, default=10.0)
+    add_cfg_arg(parser)
     args = parser.parse_args(argv)
-    cfg = task_registry.get_cfgs(args.task, parser)[0]
+    cfg, train_cfg = task_registry.get_cfgs(args.task, parser)
+    apply_overrides(cfg, train_cfg, args.cfg, parser)
     from legged_srl.slip import SlipFSM
     from legged_srl.slip.fsm import LANDING
     from legged_srl.utils.metrics import ground_height
 
-    fsm = SlipFSM(cfg.slip, 1, tuple(cfg.commands.jump_distance), backend="numpy")
+    try:
+        fsm = SlipFSM(cfg.slip, 1, tuple(cfg.commands.jump_distance), backend="numpy")
+    except ValueError as e:   # a --cfg the SLIP cannot run (e.g. a command past its reach)
+        parser.error(str(e))
     box = cfg.terrain.box_front_x is not None
     dt = cfg.control.control_dt
     print(f"{args.task}: SLIP reference, commands U{tuple(cfg.commands.jump_distance)} m, reach {fsm.max_distance:.3f} m"

@@ -17,7 +17,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from legged_srl import LOGS_DIR  # noqa: E402
-from legged_srl.utils.cli import ArgumentParser, add_legged_gym_args, apply_overrides, positive  # noqa: E402
+from legged_srl.utils.cli import ArgumentParser, add_cfg_arg, add_legged_gym_args, apply_overrides, positive  # noqa: E402
 from legged_srl.utils.task_registry import task_registry  # noqa: E402
 
 
@@ -46,9 +46,8 @@ def parse(argv):
                    help="with --init_from: the first N PPO updates train the fresh critic alone (the actor put back after "
                         "each), at a fixed learning rate of 1e-3; then the run's schedule applies (the adaptive one "
                         "from its 1e-5 floor); --resume of a run cut short during the warm-up finishes it")
-    p.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE",
-                   help="override a task or PPO config value, e.g. rewards.late_stage_iteration=100 or policy.init_noise_std=0.2 (YAML value); "
-                        "one entry of a mapping: rewards.weights.body_pos=[1,1] ([early, late] weights)")
+    add_cfg_arg(p, help="override a task or PPO config value, e.g. rewards.late_stage_iteration=100 or policy.init_noise_std=0.2 (YAML value); "
+                    "one entry of a mapping: rewards.weights.body_pos=[1,1] ([early, late] weights)")
     args = p.parse_args(argv)
     return p, args
 

@@ -212,6 +212,23 @@ def test_feedforward_check_holding_the_x02_trunk_level_turns_its_push_forward(ca
         feedforward_check.main(["--task", "x02_jump", "--hold_attitude", "-1"])
 
 
+def test_slip_reference_and_feedforward_check_take_cfg(capsys):
+    """--cfg as in train.py: the printed reference follows the override; one the SLIP cannot run
+    (a command past its reach) is a one-line error, exit 2."""
+    feedforward_check = _feedforward_check()
+    import slip_reference
+
+    assert slip_reference.main(["--task", "go2_jump", "--cfg", "commands.jump_distance=[0.5,0.5]", "--seconds", "3"]) == 0
+    rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.strip()[:1].isdigit()]
+    assert rows and all(abs(float(r[1]) - 0.5) < 1e-9 and abs(float(r[2]) - 0.5) < 0.02 for r in rows), rows
+    for script in (slip_reference, feedforward_check):
+        with pytest.raises(SystemExit) as e:
+            script.main(["--task", "go2_jump", "--cfg", "commands.jump_distance=[5,5]"])
+        assert e.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "exceeds this SLIP's reach" in err[0], err
+
+
 @pytest.mark.parametrize("backend", ["numpy", "torch"])
 def test_per_env_stiffness_rows(robot_cfg, backend):
     """k_env (a curriculum's stiffness per env): rows equal to the config reproduce it exactly; a

@@ -85,6 +85,8 @@ def test_interrupt_writes_checkpoint(inherited):
     (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--cfg", "rewards.weights.body_pos=1"],
      "rewards.weights.body_pos is 1; expected [early, late] (two numbers)"),
     (["--task", "go2_jump", "--cfg", "rewards.weights.body_pos.x=1"], "'weights' is a mapping"),
+    (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--cfg", "asset.scene=go2/nope.xml"],
+     "asset.scene: no MJCF at"),
     (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--init_from", "deploy/policies/x02_jump"],
      "its robot (x02_lite) is not this run's (go2)"),
     (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--init_from", "no/such/bundle"],

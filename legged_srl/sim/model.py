@@ -14,7 +14,11 @@ def load_model(cfg, scene=None):
     """MjModel of a task config's scene, its actuator order checked against ``asset.joint_names``."""
     path = os.path.join(ROBOTS_DIR, scene or cfg.asset.scene)
     if not os.path.isfile(path):
-        raise FileNotFoundError(f"asset.scene: no MJCF at {path}")
+        scenes = sorted(os.path.relpath(os.path.join(d, f), ROBOTS_DIR) for d, _, fs in os.walk(ROBOTS_DIR)
+                        for f in fs if f.startswith("scene") and f.endswith(".xml"))
+        raise ValueError(f"asset.scene: no MJCF at {path}; the scenes here: {', '.join(scenes)}")
+    if not float(cfg.sim.dt) > 0:
+        raise ValueError(f"sim.dt must be > 0 s, got {cfg.sim.dt}")
     model = mujoco.MjModel.from_xml_path(path)
     model.opt.timestep = float(cfg.sim.dt)
     names = [model.actuator(i).name for i in range(model.nu)]

@@ -29,6 +29,12 @@ def add_legged_gym_args(parser, task_default="x02_jump"):
     return parser
 
 
+def add_cfg_arg(parser, help="override a task config value, as in train.py (e.g. commands.jump_distance=[0.5,0.5])"):
+    """--cfg SECTION.KEY=VALUE, repeatable; apply_overrides applies them."""
+    parser.add_argument("--cfg", action="append", default=[], metavar="SECTION.KEY=VALUE", help=help)
+    return parser
+
+
 def positive(kind=int, zero=False):
     """An argparse type: a number > 0 (>= 0 with zero=True)."""
     def check(text):
