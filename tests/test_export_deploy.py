@@ -204,6 +204,37 @@ def test_nan_sensor_input_goes_to_damping(bundle):
     assert not rt.damping[0]
 
 
+RUNTIME_WITHOUT_TORCH = """
+import importlib.abc, sys
+import numpy as np
+
+class Block(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name.split(".")[0] in ("torch", "warp", "mujoco_warp", "rsl_rl", "tensordict"):
+            raise ImportError("this runtime must not import " + name)
+
+sys.meta_path.insert(0, Block())
+from deploy.runtime import SrlRuntime
+rt = SrlRuntime(sys.argv[1])
+rt.reset()
+q, dq = rt.default.copy(), np.zeros(len(rt.default))
+for _ in range(50):
+    target = rt.step([1, 0, 0, 0], [0, 0, 0], [0, 0, 0], q, dq, touchdown=[True])
+    tau = rt.torques(target, q, dq)
+assert np.isfinite(tau).all() and not rt.damping[0]
+print("steps ok")
+"""
+
+
+@pytest.mark.parametrize("task", ["go2_jump", "x02_jump"])
+def test_runtime_runs_without_torch_warp_or_rsl_rl(task):
+    """deploy/ needs numpy and onnxruntime only: the runtime on a shipped bundle with torch, warp and
+    rsl_rl made unimportable builds, steps the feedforward and the policy, and gives finite torques."""
+    r = subprocess.run([sys.executable, "-c", RUNTIME_WITHOUT_TORCH, os.path.join(ROOT, "deploy", "policies", task)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and "steps ok" in r.stdout, r.stderr[-2000:]
+
+
 def test_sim2sim_refuses_other_robots_bundle(bundle):
     task, env, _, out = bundle
     other = "x02_jump" if task.startswith("go2") else "go2_jump"
