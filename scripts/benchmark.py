@@ -179,10 +179,7 @@ def main(argv=None):
                 env_cfg, train_cfg = task_registry.get_cfgs(task)
                 env_cfg.env.num_envs = n
                 apply_overrides(env_cfg, train_cfg, args.cfg, p)
-                try:
-                    env = task_registry.get_env_class(task)(env_cfg, sim_backend=sim, sim_device=device)
-                except ValueError as e:   # a --cfg the env refuses
-                    p.error(str(e))
+                env = task_registry.make_env(task, env_cfg, p, sim_backend=sim, sim_device=device)
                 row = {"task": task, "sim": sim, "num_envs": n,
                        "physics_steps_per_s": physics_rate(env, args.seconds),
                        "env_steps_per_s": env_rate(env, args.seconds)}

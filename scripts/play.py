@@ -76,10 +76,7 @@ def main(argv=None):
     run_cfg = run_config(run_dir)
     trained_settings(env_cfg, run_cfg, "rolling out")
     apply_overrides(env_cfg, train_cfg, args.cfg, p)
-    try:
-        env = task_registry.get_env_class(args.task)(env_cfg, sim_backend=args.sim, sim_device=device)
-    except ValueError as e:   # a config the env refuses (--cfg, or the run's own)
-        p.error(str(e))
+    env = task_registry.make_env(args.task, env_cfg, p, sim_backend=args.sim, sim_device=device)
     trained_gains(env, run_dir, run_cfg)
     cfg = rsl_rl_cfg(train_cfg)
     env.num_steps_per_env = cfg["num_steps_per_env"]

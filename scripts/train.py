@@ -123,12 +123,10 @@ def main(argv=None):
                                                       ("assist", "decay_iterations")) + RESUMED_REWARD_SETTINGS)
         apply_overrides(env_cfg, train_cfg, args.cfg, parser)   # one weight given (rewards.weights.X) onto the run's
 
-    env_class = task_registry.get_env_class(args.task)
     t0 = time.time()
-    try:
-        env = env_class(env_cfg, sim_backend=args.sim, sim_device=device, seed=train_cfg.seed + rank)
-    except ValueError as e:   # a config the env refuses (a reward term, a weight, a kernel)
-        parser.error(str(e))
+    # a config the env refuses (a reward term, a weight, a kernel, a scene) is a one-line error
+    env = task_registry.make_env(args.task, env_cfg, parser, sim_backend=args.sim, sim_device=device,
+                                 seed=train_cfg.seed + rank)
     runner_cfg = rsl_rl_cfg(train_cfg)
     env.num_steps_per_env = runner_cfg["num_steps_per_env"]
     stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")

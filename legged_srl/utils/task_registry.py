@@ -33,6 +33,17 @@ class TaskRegistry:
     def get_env_class(self, name, parser=None):
         return self._lookup(name, parser)[0]
 
+    def make_env(self, name, env_cfg, parser=None, **kwargs):
+        """The task's env on env_cfg (legged_gym's make_env); with a parser, a config the env refuses
+        (ValueError: a --cfg value, a missing scene) is the parser's one-line error, exit 2."""
+        env_class = self.get_env_class(name, parser)
+        if parser is None:
+            return env_class(env_cfg, **kwargs)
+        try:
+            return env_class(env_cfg, **kwargs)
+        except ValueError as e:
+            parser.error(str(e))
+
 
 task_registry = TaskRegistry()
 
