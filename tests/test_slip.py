@@ -173,20 +173,22 @@ def test_feedforward_stand_pose_is_default(robot_cfg, kind):
     np.testing.assert_allclose(a_t.numpy(), a_np, atol=1e-4)
 
 
-def _feedforward_check():
+def _script(name):
+    """A module of scripts/ (its main(argv) is the command line)."""
+    import importlib
     import os
     import sys
 
-    sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts"))
-    import feedforward_check
-
-    return feedforward_check
+    scripts = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts")
+    if scripts not in sys.path:
+        sys.path.insert(0, scripts)
+    return importlib.import_module(name)
 
 
 def test_feedforward_check_reports_the_push(capsys):
     import re
 
-    feedforward_check = _feedforward_check()
+    feedforward_check = _script("feedforward_check")
     assert feedforward_check.main(["--task", "go2_jump", "--steps", "72"]) == 0
     out = capsys.readouterr().out
     m = re.search(r"ground impulse x ([-+.\d]+) N s .* needs ([-+.\d]+)\), z ([-+.\d]+) N s", out)
@@ -200,7 +202,7 @@ def test_feedforward_check_holding_the_x02_trunk_level_turns_its_push_forward(ca
     travels forward over its first jump and the trunk stays level; free, it pitches and goes backward."""
     import re
 
-    feedforward_check = _feedforward_check()
+    feedforward_check = _script("feedforward_check")
     moved = {}
     for w in (0, 20):
         assert feedforward_check.main(["--task", "x02_jump", "--steps", "110", "--hold_attitude", str(w)]) == 0
@@ -215,8 +217,7 @@ def test_feedforward_check_holding_the_x02_trunk_level_turns_its_push_forward(ca
 def test_slip_reference_and_feedforward_check_take_cfg(capsys):
     """--cfg as in train.py: the printed reference follows the override; one the SLIP cannot run
     (a command past its reach) is a one-line error, exit 2."""
-    feedforward_check = _feedforward_check()
-    import slip_reference
+    feedforward_check, slip_reference = _script("feedforward_check"), _script("slip_reference")
 
     assert slip_reference.main(["--task", "go2_jump", "--cfg", "commands.jump_distance=[0.5,0.5]", "--seconds", "3"]) == 0
     rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.strip()[:1].isdigit()]
