@@ -105,7 +105,8 @@ class SrlRuntime:
         index = [[m["joint_names"].index(j) for j in leg] for leg in m["ik"]["joints"]]
         nominal = ik.forward(self.default[np.array(index)])
         self.use_ff = m["feedforward"] != "none"
-        return Feedforward(gen, ik, nominal, index, self.default)
+        # the force feedforward: absent in bundles older than the option (off)
+        return Feedforward(gen, ik, nominal, index, self.default, m.get("force_feedforward", 0.0), self.kp)
 
     def reset(self, robot_ids=None, com_x=0.0):
         """Start a jump sequence: the SLIP at rest with the CoM at com_x; leave damping mode."""

@@ -19,9 +19,10 @@ from legged_srl.utils.task_registry import task_registry
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def make(task, n=4, servo=None):
+def make(task, n=4, servo=None, force_feedforward=0.0):
     cfg, tcfg = task_registry.get_cfgs(task)
     cfg.env.num_envs = n
+    cfg.control.force_feedforward = force_feedforward
     if servo:
         cfg.control.attitude_servo, cfg.control.attitude_servo_states = servo
     cfg.domain_rand.enabled = False
@@ -135,6 +136,31 @@ def test_attitude_servo_same_in_env_and_runtime(tmp_path):
         off = attitude_servo(state[0], state[1], rt.ff.gen.state, *rt.servo)
         biggest = max(biggest, float(np.abs(off).max()))
     assert biggest > 1e-3   # the servo acted
+
+
+def test_force_feedforward_same_in_env_and_runtime(tmp_path):
+    """control.force_feedforward: the bundle carries the gain and the runtime's a_ff is the env's, the
+    push included (where the force term moves the targets)."""
+    env, actor = make("go2_jump", force_feedforward=1.0)
+    export_bundle(actor, env, "go2_jump", str(tmp_path))
+    assert load_metadata(os.path.join(tmp_path, "policy.onnx"))["force_feedforward"] == 1.0
+    n = env.num_envs
+    env.reset_idx(torch.arange(n))
+    env._update_state()
+    rt = SrlRuntime(str(tmp_path), joint_names=list(env.cfg.asset.joint_names), num_robots=n)
+    rt.reset(None, com_x=env.sim.sensor("com_pos")[:, 0].double().numpy())
+    start = obs_decl.declaration(env.num_actions)[4]["start"]
+    biggest = 0.0
+    for k in range(90):
+        state = [x.double().numpy() for x in (env.base_quat, env.ang_vel_base, env.lin_vel_base, env.q, env.dq)]
+        rt.step(*state)
+        env.step(torch.zeros(n, env.num_actions))
+        a_ff_rt = rt.last_obs[:, start:start + env.num_actions] + state[3]
+        np.testing.assert_allclose(a_ff_rt, env.a_ff.double().numpy(), atol=2e-3, rtol=0, err_msg=f"step {k}")
+        t = rt.ff.gen.targets()
+        tau = rt.ff.leg_torques(t, rt.ff.ik.solve(rt.ff.foot_targets(t), clamp=True))
+        biggest = max(biggest, float(np.abs(tau).max()))
+    assert biggest > 5.0   # the push's torques (N m) moved the targets
 
 
 def test_attitude_servo_gains_and_states():

@@ -295,3 +295,64 @@ def test_flight_tuck_same_on_numpy_and_torch(robot_cfg):
         seen += int((np.asarray(fsms[0].state) == FLIGHT).sum())
         np.testing.assert_allclose(np.asarray(fsms[1].p_f, dtype=np.float64), fsms[0].p_f, atol=1e-5)
     assert seen > 0
+
+
+def test_force_feedforward_is_the_legs_jacobian_transpose(robot_cfg):
+    """control.force_feedforward: the joint torques it adds are -J^T f with MuJoCo's own foot Jacobian
+    at the IK angles (f: each leg's share of the SLIP's ground force), folded into a_ff as tau / kp, in
+    the states control.force_feedforward_states only (here every stance state); zero in flight and in
+    the states left out; numpy == torch; gain 0 is the paper's a_ff."""
+    import mujoco
+
+    from legged_srl.sim import default_qpos, load_model
+    from legged_srl.sim.model import joint_qpos_adr, model_facts
+    from legged_srl.slip.fsm import ACCEL
+
+    plain = make_feedforward(robot_cfg, 1, backend="numpy")
+    robot_cfg.control.force_feedforward = 1.0
+    assert robot_cfg.control.force_feedforward_states == [ACCEL]   # the default: the push
+    push_only = make_feedforward(robot_cfg, 1, backend="numpy")
+    robot_cfg.control.force_feedforward_states = [-1, 0, 1, 3, 4]
+    ff = make_feedforward(robot_cfg, 1, backend="numpy")
+    ff_t = make_feedforward(robot_cfg, 1, backend="torch")
+    model = load_model(robot_cfg)
+    kp = np.asarray(model_facts(model, robot_cfg)["kp"])
+    seen = set()
+    for _ in range(400):
+        t, a = ff.step(DT)
+        _, a0 = plain.step(DT)
+        _, a_t = ff_t.step(DT)
+        _, a_push = push_only.step(DT)
+        np.testing.assert_allclose(a_t.numpy(), a, atol=2e-3)
+        state = int(t.state[0])
+        np.testing.assert_allclose(a_push, a if state == ACCEL else a0, atol=1e-9)
+        if state in seen:
+            continue
+        seen.add(state)
+        q_ik = ff.ik.solve(ff.foot_targets(t), clamp=True)
+        tau = ff.leg_torques(t, q_ik)
+        if state == FLIGHT:
+            np.testing.assert_allclose(tau, 0, atol=1e-9)
+            np.testing.assert_allclose(a, a0, atol=1e-9)
+            continue
+        d = mujoco.MjData(model)
+        d.qpos[:] = default_qpos(model, robot_cfg)
+        d.qpos[3:7] = (1, 0, 0, 0)
+        qadr, dadr = joint_qpos_adr(model)
+        d.qpos[qadr] = a0[0]
+        mujoco.mj_forward(model, d)
+        force = ff.gen.force(t.state, t.com_pos, t.com_vel, t.foot_pos)[0]
+        f = np.array([force[0], 0.0, force[1]]) / len(robot_cfg.asset.foot_sites)
+        jac = np.zeros((3, model.nv))
+        for leg, site in enumerate(robot_cfg.asset.foot_sites):
+            mujoco.mj_jacSite(model, d, jac, None, model.site(site).id)
+            want = -(jac.T @ f)[dadr][ff.index[leg]]
+            np.testing.assert_allclose(tau[0, leg], want, atol=0.02 * np.abs(want).max() + 1e-6)
+            np.testing.assert_allclose((a - a0)[0, ff.index[leg]], want / kp[ff.index[leg]],
+                                       atol=0.02 * np.abs(want / kp[ff.index[leg]]).max() + 1e-6)
+        if state == ACCEL:
+            assert np.abs(tau).max() > 1.0   # the push loads the legs
+    assert {ACCEL, FLIGHT} <= seen
+    robot_cfg.control.feedforward = "oscillator"
+    with pytest.raises(ValueError, match="force_feedforward"):
+        make_feedforward(robot_cfg, 1, backend="numpy")

@@ -50,6 +50,8 @@ def bundle_facts(env, task):
         # [kp, kd] per joint in joint_names' order and the SLIP states it acts in; None: off
         "attitude_servo": None if env._servo is None else {
             "gains": servo_gains(cfg.asset.joint_names, cfg.control.attitude_servo), "states": list(env._servo[1])},
+        # the force feedforward's gain (0: off), with the kp above (slip/feedforward.py)
+        "force_feedforward": float(env.ff.force_gain),
         "jump_distance": [float(v) for v in cfg.commands.jump_distance],
         "observation": obs_decl.declaration(env.num_actions),
         "obs_dim": env.n_obs,

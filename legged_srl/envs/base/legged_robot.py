@@ -68,7 +68,7 @@ class LeggedRobot(VecEnv):
 
         kind = cfg.control.feedforward
         self.use_feedforward = kind != "none"
-        self.ff = make_feedforward(cfg, n, backend="torch", device=dev, seed=seed)
+        self.ff = make_feedforward(cfg, n, backend="torch", device=dev, seed=seed, kp=facts["kp"])
         gains = servo_gains(cfg.asset.joint_names, cfg.control.attitude_servo)
         self._servo = None if gains is None else (t(gains), [int(v) for v in cfg.control.attitude_servo_states])
         self.dr = DomainRandomizer(cfg.domain_rand, self.sim, self.model.body(cfg.asset.base_body).id, self.dt, seed)

@@ -34,6 +34,11 @@ class LeggedRobotCfg(BaseConfig):
         # pitch rate in the SLIP states attitude_servo_states (slip/feedforward.py: attitude_servo)
         attitude_servo = {}
         attitude_servo_states = [1]     # the push
+        # not in the paper, off (0): x the SLIP's ground force through each leg's Jacobian transpose, as
+        # joint torques folded into a_ff (tau / kp; slip/feedforward.py); 1 = the SLIP's force in full
+        force_feedforward = 0.0
+        force_feedforward_states = [1]  # the push: elsewhere the SLIP's force is the wrong one when it and the robot
+                                        # are out of phase (a robot landing before its SLIP is pushed back up)
 
     class commands:
         jump_distance = (0.2, 0.2)      # m per jump, U[lo, hi] sampled at each jump
