@@ -50,7 +50,10 @@ def main(argv=None):
                   f"{touchdown[0]:>15.3f}, {touchdown[1]:.3f}")
             command = float(fsm.command[0])
     if box and cfg.terrain.box_curriculum and cfg.terrain.start_push_stiffness is not None:
-        print_levels(cfg)
+        try:
+            print_levels(cfg)
+        except ValueError as e:   # a --cfg curriculum the SLIP cannot run (no touch-down, no levels)
+            parser.error(str(e))
     return 0
 
 

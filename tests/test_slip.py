@@ -228,6 +228,12 @@ def test_slip_reference_and_feedforward_check_take_cfg(capsys):
         assert e.value.code == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "exceeds this SLIP's reach" in err[0], err
+    for bad, why in (("terrain.box_levels=0", "box_levels must be >= 1"), ("terrain.start_push_stiffness=90000", "no touch-down")):
+        with pytest.raises(SystemExit) as e:   # the box curriculum's per-level table
+            slip_reference.main(["--task", "go2_box_jump", "--seconds", "1", "--cfg", bad])
+        assert e.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and why in err[0], err
 
 
 @pytest.mark.parametrize("backend", ["numpy", "torch"])

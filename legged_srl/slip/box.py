@@ -92,6 +92,8 @@ def curriculum_crossings(cfg):
     t, dt = cfg.terrain, cfg.control.control_dt
     gen = SlipFSM(cfg.slip, 1, tuple(cfg.commands.jump_distance), backend="numpy")
     levels = int(t.box_levels)
+    if levels < 1:
+        raise ValueError(f"terrain.box_levels must be >= 1, got {t.box_levels}")
     k_rows, leans, dists = reference_levels(gen, t, levels, dt)
     heights = level_heights(t, levels)
     feet_x = make_feedforward(cfg, 1, backend="numpy").nominal[:, 0]
