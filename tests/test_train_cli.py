@@ -365,3 +365,18 @@ def test_every_control_and_slip_value_is_kept_by_rollouts_exports_and_resumes(ca
     assert env_cfg.control.resync_touchdown is False and env_cfg.slip.stiffness == [1, 2, 3, 0, 4, 5]
     assert list(env_cfg.commands.jump_distance) == [0.1, 0.3]
     assert "control.resync_touchdown = False (task default True); rolling out with it" in capsys.readouterr().out
+
+
+def test_a_run_older_than_the_force_feedforward_rolls_out_without_it(capsys):
+    """control.force_feedforward: a run whose config predates the option ran without it (0), whatever
+    the task's default now; a run's own gain is kept."""
+    from legged_srl.utils.config import trained_settings
+    from legged_srl.utils.task_registry import task_registry
+
+    env_cfg, _ = task_registry.get_cfgs("go2_jump", None)
+    env_cfg.control.force_feedforward = 1.0   # a task that turns it on
+    trained_settings(env_cfg, {"env": {"control": {"resync_touchdown": True}}}, "rolling out")
+    assert env_cfg.control.force_feedforward == 0.0 and env_cfg.control.force_feedforward_states == [1]
+    assert "control.force_feedforward = 0.0 (task default 1.0)" in capsys.readouterr().out
+    trained_settings(env_cfg, {"env": {"control": {"force_feedforward": 0.5}}}, "rolling out")
+    assert env_cfg.control.force_feedforward == 0.5

@@ -78,6 +78,8 @@ class BaseConfig:
 # records them. Of TRAINED_SECTIONS, every key the task's config has.
 TRAINED_SETTINGS = (("sim", "dt"), ("rewards", "disabled"), ("commands", "jump_distance"))
 TRAINED_SECTIONS = ("control", "slip")
+# control options newer than some runs, at the value a run that predates them ran with (off)
+OPTIONAL_CONTROL = {"force_feedforward": 0.0, "force_feedforward_states": [1]}
 
 
 def trained_keys(env_cfg, settings=TRAINED_SETTINGS, sections=TRAINED_SECTIONS):
@@ -107,6 +109,8 @@ def trained_settings(env_cfg, run_cfg, doing, keep=(), settings=TRAINED_SETTINGS
             value = ran[key]
         elif section == "slip" and key in OPTIONAL_PARAMS:   # a SLIP parameter newer than the run: it ran without it
             value = OPTIONAL_PARAMS[key]
+        elif section == "control" and key in OPTIONAL_CONTROL:
+            value = OPTIONAL_CONTROL[key]
         else:
             continue
         default = getattr(getattr(env_cfg, section), key)
