@@ -362,3 +362,22 @@ def test_force_feedforward_is_the_legs_jacobian_transpose(robot_cfg):
     robot_cfg.control.feedforward = "oscillator"
     with pytest.raises(ValueError, match="force_feedforward"):
         make_feedforward(robot_cfg, 1, backend="numpy")
+
+
+def test_force_feedforward_turns_the_go2_push_forward(capsys):
+    """The joint PD alone lags the push: the Go2's feedforward gets no forward impulse from the ground
+    (python scripts/feedforward_check.py); with the SLIP's force through the legs' Jacobians it does,
+    on the flat jump and on the box's stiffer one."""
+    import re
+
+    feedforward_check = _script("feedforward_check")
+    got = {}
+    for task in ("go2_jump", "go2_box_jump"):
+        for gain in (0, 1):
+            assert feedforward_check.main(["--task", task, "--cfg", f"control.force_feedforward={gain}"]) == 0
+            out = capsys.readouterr().out
+            x = float(re.search(r"ground impulse x ([-+.\d]+) N s", out).group(1))
+            moved = float(re.search(r"CoM moved ([-+.\d]+) m forward", out).group(1))
+            got[task, gain] = (x, moved)
+        assert got[task, 0][0] < 0 < got[task, 1][0] - 3, got
+        assert got[task, 1][1] > got[task, 0][1] + 0.15, got
