@@ -106,7 +106,8 @@ class SrlRuntime:
         nominal = ik.forward(self.default[np.array(index)])
         self.use_ff = m["feedforward"] != "none"
         # the force feedforward: absent in bundles older than the option (off)
-        return Feedforward(gen, ik, nominal, index, self.default, m.get("force_feedforward", 0.0), self.kp)
+        return Feedforward(gen, ik, nominal, index, self.default, m.get("force_feedforward", 0.0), self.kp,
+                           m.get("force_feedforward_states", [1]))
 
     def reset(self, robot_ids=None, com_x=0.0):
         """Start a jump sequence: the SLIP at rest with the CoM at com_x; leave damping mode."""

@@ -12,6 +12,7 @@ import torch
 
 from deploy.runtime import BundleError, SrlRuntime, load_metadata
 from legged_srl import obs as obs_decl
+from legged_srl.sim.model import model_facts
 from legged_srl.utils.export import export_bundle
 from legged_srl.utils.ppo import SrlRunner, rsl_rl_cfg
 from legged_srl.utils.task_registry import task_registry
@@ -142,8 +143,14 @@ def test_force_feedforward_same_in_env_and_runtime(tmp_path):
     """control.force_feedforward: the bundle carries the gain and the runtime's a_ff is the env's, the
     push included (where the force term moves the targets)."""
     env, actor = make("go2_jump", force_feedforward=1.0)
+    env.cfg.control.force_feedforward_states = [0, 1]
+    env.ff.force_states = [0, 1]
+    kp = env.model.actuator_gainprm[:, 0].copy()
+    env.use_pd_gains({**model_facts(env.model, env.cfg), "kp": list(1.5 * kp)})   # as play.py's trained gains do
+    np.testing.assert_allclose(env.ff._inv_kp.numpy(), 1 / (1.5 * kp[np.array(env.ff.index)]), rtol=1e-6)
     export_bundle(actor, env, "go2_jump", str(tmp_path))
-    assert load_metadata(os.path.join(tmp_path, "policy.onnx"))["force_feedforward"] == 1.0
+    meta = load_metadata(os.path.join(tmp_path, "policy.onnx"))
+    assert meta["force_feedforward"] == 1.0 and meta["force_feedforward_states"] == [0, 1]
     n = env.num_envs
     env.reset_idx(torch.arange(n))
     env._update_state()

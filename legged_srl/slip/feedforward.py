@@ -40,12 +40,24 @@ class Feedforward:
         self._flat = a.asarray(flat, dtype=(a.xp.int64 if a.xp.__name__ == "numpy" else a.xp.long))
         self.force_gain = float(force_gain)
         self.force_states = [int(v) for v in force_states]
-        if self.force_gain:
-            if not hasattr(generator, "force"):
-                raise ValueError("control.force_feedforward needs the SLIP feedforward (its generator has no ground force)")
-            if kp is None or len(kp) != len(default_joint_pos) or min(float(k) for k in kp) <= 0:
-                raise ValueError(f"control.force_feedforward needs kp > 0 for each of the {len(default_joint_pos)} joints, got {kp}")
-            self._inv_kp = a.asarray([[1.0 / float(kp[i]) for i in leg] for leg in self.index])   # (legs, 3)
+        self._inv_kp = None
+        if self.force_gain and not hasattr(generator, "force"):
+            raise ValueError("control.force_feedforward needs the SLIP feedforward (its generator has no ground force)")
+        self.set_kp(kp)
+
+    def set_kp(self, kp):
+        """The PD stiffness (n_joints,) the force feedforward divides by (in place: a captured step reads it)."""
+        if not self.force_gain:
+            return
+        n = len(self.default)
+        if kp is None or len(kp) != n or min(float(k) for k in kp) <= 0:
+            raise ValueError(f"control.force_feedforward needs kp > 0 for each of the {n} joints, got {kp}")
+        # (legs, 3); "* 1.0": an array of its own, as asarray's small constants are shared and read-only
+        inv = self.gen.arr.asarray([[1.0 / float(kp[i]) for i in leg] for leg in self.index]) * 1.0
+        if self._inv_kp is not None and hasattr(self._inv_kp, "copy_"):
+            self._inv_kp.copy_(inv)
+        else:
+            self._inv_kp = inv
 
     def foot_targets(self, targets):
         """(N, legs, 3) foot targets in the base frame."""

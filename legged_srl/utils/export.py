@@ -52,6 +52,7 @@ def bundle_facts(env, task):
             "gains": servo_gains(cfg.asset.joint_names, cfg.control.attitude_servo), "states": list(env._servo[1])},
         # the force feedforward's gain (0: off), with the kp above (slip/feedforward.py)
         "force_feedforward": float(env.ff.force_gain),
+        "force_feedforward_states": list(env.ff.force_states),
         "jump_distance": [float(v) for v in cfg.commands.jump_distance],
         "observation": obs_decl.declaration(env.num_actions),
         "obs_dim": env.n_obs,

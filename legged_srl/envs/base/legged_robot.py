@@ -449,6 +449,7 @@ class LeggedRobot(VecEnv):
         """Run with other PD gains (a bundle's or a run's): the model, the randomizer's nominal
         values and every world, which is reset."""
         set_pd_gains(self.model, facts)
+        self.ff.set_kp(facts["kp"])   # the force feedforward's tau / kp
         for name in ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange"):
             self.dr.nom[name].copy_(self.sim.nominal(name))   # in place: a captured step reads these
         self.reset_idx(torch.arange(self.num_envs, device=self.device))
