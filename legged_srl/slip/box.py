@@ -19,6 +19,8 @@ from .fsm import ACCEL, FLIGHT, SlipFSM
 def level_heights(terrain, levels):
     """The box height of each of ``levels`` curriculum levels, flush (0) to ``terrain.box_height``;
     one level: the full box."""
+    if levels < 1:
+        raise ValueError(f"terrain.box_levels must be >= 1, got {levels}")
     full = float(terrain.box_height)
     return np.linspace(0.0, full, levels) if levels > 1 else np.full(1, full)
 
@@ -92,10 +94,8 @@ def curriculum_crossings(cfg):
     t, dt = cfg.terrain, cfg.control.control_dt
     gen = SlipFSM(cfg.slip, 1, tuple(cfg.commands.jump_distance), backend="numpy")
     levels = int(t.box_levels)
-    if levels < 1:
-        raise ValueError(f"terrain.box_levels must be >= 1, got {t.box_levels}")
-    k_rows, leans, dists = reference_levels(gen, t, levels, dt)
     heights = level_heights(t, levels)
+    k_rows, leans, dists = reference_levels(gen, t, levels, dt)
     feet_x = make_feedforward(cfg, 1, backend="numpy").nominal[:, 0]
     clearance, touchdown = face_crossing(gen.params, k_rows, leans, dists, heights, t, feet_x, dt)
     return Crossings(k_rows, dists, heights, feet_x, clearance, touchdown)

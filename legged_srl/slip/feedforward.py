@@ -83,11 +83,7 @@ class Feedforward:
         forward kinematics."""
         xp = namespace(q_ik)
         force = self.gen.force(targets.state, targets.com_pos, targets.com_vel, targets.foot_pos)
-        zero = 0 * force[:, 0]
-        on = zero
-        for s in self.force_states:
-            on = on + xp.where(targets.state == s, 1.0 + zero, zero)
-        force = force * on[:, None]
+        force = force * in_states(targets.state, self.force_states, force[:, 0])[:, None]
         legs = q_ik.shape[-2]
         f = xp.stack([force[:, 0], 0 * force[:, 0], force[:, 1]], -1)[:, None, :] / legs   # (N, 1, 3)
         cols = []
@@ -152,9 +148,16 @@ def attitude_servo(quat, gyro, state, gains, states):
     """Joint-target offsets (N, n_joints) from the trunk's pitch: gains (n_joints, 2) = [rad/rad, rad/(rad/s)]
     on the pitch of ``quat`` and the body pitch rate ``gyro[:, 1]``, in the SLIP states ``states`` only.
     Not in the paper (off by default): an ankle strategy for the X02's push (docs/experiments.md)."""
-    xp = namespace(quat)
     _, pitch, _ = quat_to_rpy(quat)
-    on = 0 * pitch
-    for s in states:
-        on = on + xp.where(state == int(s), 1.0 + 0 * pitch, 0 * pitch)
+    on = in_states(state, states, pitch)
     return on[:, None] * (gains[:, 0] * pitch[:, None] + gains[:, 1] * gyro[:, 1:2])
+
+
+def in_states(state, states, like):
+    """(N,) 1.0 where the SLIP state is one of ``states``, else 0.0 (numpy or torch, as ``like``)."""
+    xp = namespace(like)
+    zero = 0 * like
+    on = zero
+    for s in states:
+        on = on + xp.where(state == int(s), 1.0 + zero, zero)
+    return on

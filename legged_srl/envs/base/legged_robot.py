@@ -175,12 +175,10 @@ class LeggedRobot(VecEnv):
         self._box_xpos = torch.as_tensor(self.model.geom_pos[self.box_geom], dtype=torch.float32, device=self.device)
         self._box_half = float(self.model.geom_size[self.box_geom, 2])
         self.box_levels = int(terrain.box_levels) if terrain.box_curriculum else 1
-        if self.box_levels < 1:
-            raise ValueError(f"terrain.box_levels must be >= 1, got {terrain.box_levels}")
+        self._box_heights = torch.as_tensor(level_heights(terrain, self.box_levels), dtype=torch.float32,
+                                            device=self.device)   # refuses fewer than one level
         top = self.box_levels - 1
         self.box_level = torch.full((n,), 0 if terrain.box_curriculum else top, dtype=torch.long, device=self.device)
-        self._box_heights = torch.as_tensor(level_heights(terrain, self.box_levels), dtype=torch.float32,
-                                            device=self.device)
         self.box_height = torch.zeros(n, device=self.device)
         self._ref_levels = self._reference_levels(terrain) if self.box_levels > 1 and \
             terrain.start_push_stiffness is not None and hasattr(self.ff.gen, "k_env") else None
