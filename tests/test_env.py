@@ -6,6 +6,8 @@ import pytest
 import torch
 
 from legged_srl import obs as obs_decl
+from legged_srl.envs.base.legged_robot import tensor_slots
+from legged_srl.utils import xp
 from legged_srl.utils.cli import override
 from legged_srl.utils.task_registry import task_registry
 
@@ -469,6 +471,45 @@ def test_captured_step_matches_eager_step_on_the_gpu(task):
     assert envs[2]._graph is not None and not envs[2]._graph_failed
     assert resets >= 5 and parted <= 64 * 120 // 50   # the eager envs themselves part rarely
     assert not torch.allclose(noise[-1], noise[-2])
+
+
+def cached_constants_changed():
+    """asarray's cached constants whose values are no longer those they were made from."""
+    changed = []
+    for (raw, dtype, shape, _, _), t in xp._CONSTANTS.items():
+        made = torch.as_tensor(np.frombuffer(raw, dtype=np.dtype(dtype)).reshape(shape).copy()).to(t)
+        if not torch.equal(made, t):
+            changed.append((shape, made.ravel()[:4].tolist(), t.ravel()[:4].tolist()))
+    return changed
+
+
+@pytest.mark.parametrize("task,over", [("go2_jump", {}), ("x02_jump", {"attitude_servo": {"ankle_pitch": [2.0, 0.05]}}),
+                                       ("go2_box_jump", {"force_feedforward": 1.0}), ("go2_jump", {"feedforward": "oscillator"})])
+def test_env_never_writes_into_a_shared_constant(task, over):
+    """asarray caches small constants and hands every caller the same tensor: an in-place write into
+    one would change every other env and feedforward of the process (a 1/kp written in place once
+    did). 64 worlds (as many elements as a cached per-world array may have), DR on, resets, the box
+    curriculum; and the CUDA graph capture's copy-back only ever writes into private copies."""
+    env = make_env(task, 64, dr=True, **over)
+    env.episode_length_buf = torch.arange(64) * 16   # time-outs all along the run
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(120):
+        env.step(torch.rand(64, env.num_actions, generator=gen) * 2 - 1)
+    assert not cached_constants_changed()
+    owners = [env, env.ff, env.ff.gen, env.dr, env.jump]
+    shared = [(o, k) for o in owners for k, v in vars(o).items() if isinstance(v, torch.Tensor) and xp.Arrays.is_cached(v)]
+    assert shared   # the FSM's parameters, the IK's nominal pose, ...
+    before = {(id(o), k): getattr(o, k).clone() for o, k in shared}
+    env.ff.aliased = env.ff.nominal   # two attributes, one constant: one private copy for both
+    slots = tensor_slots(owners)
+    assert not any(xp.Arrays.is_cached(t) for _, _, t in slots)
+    assert all(torch.equal(getattr(o, k), before[(id(o), k)]) for o, k in shared)
+    assert env.ff.aliased is env.ff.nominal
+    for _, _, t in slots:   # what the copy-back does to state the step replaced
+        if t.is_floating_point():
+            t.add_(1.0)
+    assert not cached_constants_changed()
+    env.step(torch.zeros(64, env.num_actions))
 
 
 def test_rotation_vector_and_hold_torque_match_mujoco():

@@ -72,6 +72,11 @@ class Arrays:
             _CONSTANTS[key] = torch.as_tensor(a, **self._kw(dtype))
         return _CONSTANTS[key]
 
+    @staticmethod
+    def is_cached(x):
+        """Whether ``x`` is one of asarray's cached constants (shared by every caller: never write into it)."""
+        return any(x is t for t in _CONSTANTS.values())
+
     def long(self, *shape):
         return self.zeros(*shape, dtype=np.int64 if self.xp is np else self.xp.long)
 

@@ -330,7 +330,8 @@ class LeggedRobot(VecEnv):
     def _capture_step(self, actions):
         """Capture ``_step_device`` (torch ops and the MuJoCo Warp launches, on one stream) into a
         CUDA graph and run it; later steps replay it. State the step replaces (``x = f(x)``) is
-        copied back into the tensors it read, so every replay reads and writes the same memory.
+        copied back into the tensors it read (private copies of shared constants: ``tensor_slots``), so
+        every replay reads and writes the same memory.
         Random numbers come from torch's default CUDA generator (seeded by the run's seed), which
         graphs advance on each replay. If capture fails the step stays eager, with a warning."""
         import warp as wp
@@ -339,8 +340,7 @@ class LeggedRobot(VecEnv):
         self.gen = self.dr.gen = None
         if hasattr(self.ff.gen, "_rng"):
             self.ff.gen._rng = None
-        owners = [self, self.ff, self.ff.gen, self.dr, self.jump]
-        slots = [(o, k, v) for o in owners for k, v in vars(o).items() if isinstance(v, torch.Tensor)]
+        slots = tensor_slots([self, self.ff, self.ff.gen, self.dr, self.jump])
         kept = {k: getattr(self, k) for k in ("obs", "targets")}
         self._actions_in = actions.clone()
         graph = torch.cuda.CUDAGraph()
@@ -569,3 +569,20 @@ class LeggedRobot(VecEnv):
         # world from reaching the policy, so the runner needs no per-step NaN check
         policy, privileged = torch.nan_to_num(policy), torch.nan_to_num(privileged)
         return TensorDict({"policy": policy, "privileged": privileged}, batch_size=[self.num_envs], device=self.device)
+
+
+def tensor_slots(owners):
+    """(owner, name, tensor) for every tensor attribute of ``owners``, for the CUDA graph capture to
+    copy replaced state back into. A cached constant (``Arrays.asarray``) is shared by every caller, so
+    each is first replaced by a private copy (one per constant: attributes that alias stay aliased)
+    that the copy-back may write into."""
+    private, slots = {}, []
+    for o in owners:
+        for k, v in vars(o).items():
+            if isinstance(v, torch.Tensor):
+                if Arrays.is_cached(v):
+                    v = private.setdefault(id(v), v.clone())
+                    setattr(o, k, v)
+                slots.append((o, k, v))
+    return slots
+
