@@ -585,4 +585,3 @@ def tensor_slots(owners):
                     setattr(o, k, v)
                 slots.append((o, k, v))
     return slots
-
