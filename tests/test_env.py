@@ -496,7 +496,7 @@ def test_env_never_writes_into_a_shared_constant(task, over):
     for _ in range(120):
         env.step(torch.rand(64, env.num_actions, generator=gen) * 2 - 1)
     assert not cached_constants_changed()
-    owners = [env, env.ff, env.ff.gen, env.dr, env.jump]
+    owners = env._captured_owners()
     shared = [(o, k) for o in owners for k, v in vars(o).items() if isinstance(v, torch.Tensor) and xp.Arrays.is_cached(v)]
     assert shared   # the FSM's parameters, the IK's nominal pose, ...
     before = {(id(o), k): getattr(o, k).clone() for o, k in shared}

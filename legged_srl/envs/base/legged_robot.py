@@ -327,6 +327,10 @@ class LeggedRobot(VecEnv):
         self._reset(self.reset_buf)
         self.obs = self._compute_observations()
 
+    def _captured_owners(self):
+        """The objects whose tensor attributes the captured step reads and replaces."""
+        return [self, self.ff, self.ff.gen, self.dr, self.jump]
+
     def _capture_step(self, actions):
         """Capture ``_step_device`` (torch ops and the MuJoCo Warp launches, on one stream) into a
         CUDA graph and run it; later steps replay it. State the step replaces (``x = f(x)``) is
@@ -340,7 +344,7 @@ class LeggedRobot(VecEnv):
         self.gen = self.dr.gen = None
         if hasattr(self.ff.gen, "_rng"):
             self.ff.gen._rng = None
-        slots = tensor_slots([self, self.ff, self.ff.gen, self.dr, self.jump])
+        slots = tensor_slots(self._captured_owners())
         kept = {k: getattr(self, k) for k in ("obs", "targets")}
         self._actions_in = actions.clone()
         graph = torch.cuda.CUDAGraph()
