@@ -6,7 +6,9 @@ setup(
     description="SRL: SLIP-model feedforward + PPO feedback for legged robot jumping (MuJoCo Warp / MuJoCo)",
     license="BSD-3-Clause",
     python_requires=">=3.10",
-    packages=find_packages(include=["legged_srl", "legged_srl.*"]),
+    # deploy/ (the bundle runtime and the shipped bundles) installs beside legged_srl
+    packages=find_packages(include=["legged_srl", "legged_srl.*", "deploy"]),
+    package_data={"deploy": ["policies/*/*"]},
     # Exact pins: the versions verified together on this project's CI (CPU) and GPU hosts.
     install_requires=[
         "torch==2.13.0",

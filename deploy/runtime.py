@@ -1,8 +1,8 @@
 """The deploy runtime: a policy bundle (policy.onnx + deploy.yaml) driving a robot.
 
-Needs numpy and onnxruntime only (plus the pure-Python ``legged_srl.slip``, ``legged_srl.ik`` and
-``legged_srl.obs``, which run on numpy: the feedforward and the observation are the very code
-used in training, not a copy). No torch, warp or rsl_rl.
+Needs numpy and onnxruntime only (plus the pure-Python ``legged_srl.slip``, ``legged_srl.ik``,
+``legged_srl.observation`` and ``legged_srl.math``, which run on numpy: the feedforward and the
+observation are the very code used in training, not a copy). No torch, warp or rsl_rl.
 
 Per control step (100 Hz) ``step`` takes sensor-like inputs — IMU orientation and gyro, joint
 encoders, a base-velocity estimate — runs the SLIP FSM + IK feedforward and the policy, and returns
@@ -15,16 +15,17 @@ import math
 
 import numpy as np
 
-from legged_srl import obs as obs_decl
+from legged_srl import observation
 from legged_srl.ik import make_ik
+from legged_srl.math import quat_to_rpy
 from legged_srl.slip import CosineOscillator, Feedforward, SlipFSM
-from legged_srl.slip.feedforward import attitude_servo
 
 META_KEY = "legged_srl"
+BUNDLE_VERSION = 2   # the metadata format this runtime reads (rl/export.py writes it)
 
 
 class BundleError(ValueError):
-    """A bundle that cannot drive this robot (one-line reason)."""
+    """A bundle that cannot drive this robot, or inputs that do not fit it (one-line reason)."""
 
 
 def load_metadata(onnx_path):
@@ -37,7 +38,11 @@ def load_metadata(onnx_path):
     meta = {p.key: p.value for p in model.metadata_props}
     if META_KEY not in meta:
         raise BundleError(f"{onnx_path}: no '{META_KEY}' metadata; export it with scripts/play.py")
-    return json.loads(meta[META_KEY])
+    facts = json.loads(meta[META_KEY])
+    if facts.get("bundle_version") != BUNDLE_VERSION:
+        raise BundleError(f"{onnx_path}: bundle format {facts.get('bundle_version')}, this runtime reads "
+                          f"{BUNDLE_VERSION}; re-export it with scripts/play.py")
+    return facts
 
 
 class SrlRuntime:
@@ -61,9 +66,9 @@ class SrlRuntime:
             self.to_robot = np.argsort(self.to_bundle)
         else:
             self.to_bundle = self.to_robot = np.arange(self.n)
-        dim = obs_decl.obs_dim(self.n)
+        dim = observation.obs_dim(self.n)
         declared = [(t["name"], t["size"]) for t in m["observation"]]
-        ours = [(t["name"], t["size"]) for t in obs_decl.declaration(self.n)]
+        ours = [(t["name"], t["size"]) for t in observation.declaration(self.n)]
         if declared != ours or m["obs_dim"] != dim:
             raise BundleError(f"bundle observation {declared} (dim {m['obs_dim']}) does not match this runtime's {ours} (dim {dim})")
         self.session = ort.InferenceSession(path, providers=["CPUExecutionProvider"])
@@ -82,11 +87,9 @@ class SrlRuntime:
             self.ff = self._feedforward(m, seed)
         except (ValueError, KeyError) as e:
             raise BundleError(f"bundle's SLIP/IK parameters are unusable: {e}")
-        servo = m.get("attitude_servo")   # absent in bundles older than the option: off
-        self.servo = None if not servo else (np.asarray(servo["gains"], dtype=np.float64), list(servo["states"]))
-        if self.servo is not None and self.servo[0].shape != (self.n, 2):
-            raise BundleError(f"bundle's attitude_servo gains have shape {self.servo[0].shape}, expected ({self.n}, 2)")
         self.damping = np.zeros(self.num, dtype=bool)
+        self.last_target = np.tile(self.default, (self.num, 1))   # bundle order; the damping mode holds it
+        self.has_target = np.zeros(self.num, dtype=bool)          # a valid target since the start
         self.last_obs = None
         # sim2sim only (0 on a robot): uniform noise on the observation, this times the declaration's
         # training noise, to check how a policy copes with noisy sensors
@@ -105,15 +108,25 @@ class SrlRuntime:
         index = [[m["joint_names"].index(j) for j in leg] for leg in m["ik"]["joints"]]
         nominal = ik.forward(self.default[np.array(index)])
         self.use_ff = m["feedforward"] != "none"
-        # the force feedforward: absent in bundles older than the option (off)
-        return Feedforward(gen, ik, nominal, index, self.default, m.get("force_feedforward", 0.0), self.kp,
-                           m.get("force_feedforward_states", [1]))
+        return Feedforward(gen, ik, nominal, index, self.default)
 
     def reset(self, robot_ids=None, com_x=0.0):
         """Start a jump sequence: the SLIP at rest with the CoM at com_x; leave damping mode."""
         ids = np.arange(self.num) if robot_ids is None else np.asarray(robot_ids)
         self.ff.gen.reset(ids, foot_x=com_x, ground_height=0.0)
         self.damping[ids] = False
+
+    def _inputs(self, **arrays):
+        """The inputs as (num_robots, size) float64 arrays; BundleError naming any of the wrong size."""
+        sizes = {"imu_quat": 4, "gyro": 3, "lin_vel_base": 3, "q": self.n, "dq": self.n, "target": self.n}
+        out = []
+        for name, x in arrays.items():
+            a = np.atleast_2d(np.asarray(x, dtype=np.float64))
+            if a.shape != (self.num, sizes[name]):
+                raise BundleError(f"{name} has shape {np.shape(x)}; this runtime takes ({self.num}, {sizes[name]})"
+                                  + (f" or ({sizes[name]},)" if self.num == 1 else ""))
+            out.append(a)
+        return out
 
     def _valid(self, quat, gyro, lin_vel, q, dq):
         finite = np.isfinite(quat).all(-1) & np.isfinite(gyro).all(-1) & np.isfinite(lin_vel).all(-1) \
@@ -122,7 +135,7 @@ class SrlRuntime:
             norm_ok = np.abs(np.linalg.norm(quat, axis=-1) - 1) < 0.1
             margin = 0.2
             in_range = ((q >= self.lower - margin) & (q <= self.upper + margin)).all(-1)
-            roll, pitch, _ = obs_decl.quat_to_rpy(np.nan_to_num(quat))
+            roll, pitch, _ = quat_to_rpy(np.nan_to_num(quat))
             upright = (np.abs(roll) < self.max_tilt) & (np.abs(pitch) < self.max_tilt)
             speed_ok = (np.abs(dq) < 100.0).all(-1) & (np.abs(gyro) < 50.0).all(-1)
         return finite & norm_ok & in_range & upright & speed_ok
@@ -132,41 +145,42 @@ class SrlRuntime:
         touchdown: (num_robots,) the robot's feet are down (contact sensors or an estimate), which
         re-synchronizes the SLIP's landing when the bundle was trained so; landing_height:
         (num_robots,) ground height where the current jump lands, in m (terrain perception; the box
-        jump), None: flat ground. Returns joint position targets in the robot's order."""
+        jump), None: flat ground. Returns joint position targets in the robot's order; a robot in
+        damping mode gets its last valid targets (its measured angles where it had none)."""
         one = np.ndim(q) == 1
-        quat, gyro, lin_vel, q, dq = (np.atleast_2d(np.asarray(x, dtype=np.float64)) for x in
-                                      (imu_quat, gyro, lin_vel_base, q, dq))
+        quat, gyro, lin_vel, q, dq = self._inputs(imu_quat=imu_quat, gyro=gyro, lin_vel_base=lin_vel_base, q=q, dq=dq)
         q, dq = q[:, self.to_bundle], dq[:, self.to_bundle]
         self.damping |= ~self._valid(quat, gyro, lin_vel, q, dq)
-        if touchdown is not None and self.meta.get("resync_touchdown") and hasattr(self.ff.gen, "touchdown"):
+        if touchdown is not None and self.meta["resync_touchdown"] and hasattr(self.ff.gen, "touchdown"):
             self.ff.gen.touchdown = np.atleast_1d(np.asarray(touchdown, dtype=bool))
         if landing_height is not None and hasattr(self.ff.gen, "landing_height"):
             self.ff.gen.landing_height = np.broadcast_to(np.asarray(landing_height, dtype=np.float64), (self.num,)).copy()
         _, a_ff = self.ff.step(self.dt)
         if not self.use_ff:
             a_ff = np.tile(self.default, (self.num, 1))
-        elif self.servo is not None:
-            a_ff = a_ff + attitude_servo(quat, gyro, self.ff.gen.state, *self.servo)
-        values = obs_decl.term_values(quat, lin_vel, gyro, q, dq, a_ff)
+        values = observation.term_values(quat, lin_vel, gyro, q, dq, a_ff)
         noise = None
         if self.obs_noise_level:
-            noise = self.obs_noise_level * self._noise_rng.uniform(-1.0, 1.0, (len(q), obs_decl.obs_dim(self.n)))
-        obs = np.nan_to_num(obs_decl.build(values, self.n, noise=noise)).astype(np.float32)
+            noise = self.obs_noise_level * self._noise_rng.uniform(-1.0, 1.0, (len(q), observation.obs_dim(self.n)))
+        obs = np.nan_to_num(observation.build(values, self.n, noise=noise)).astype(np.float32)
         self.last_obs = obs
         a_fb = np.clip(self.session.run(None, {"obs": obs})[0].astype(np.float64), -1.0, 1.0)
         target = np.clip(a_ff + self.k_b * a_fb, self.lower, self.upper)
-        target = np.where(self.damping[:, None], np.nan_to_num(q), target)
-        out = target[:, self.to_robot]
+        measured = np.clip(np.where(np.isfinite(q), q, self.default), self.lower, self.upper)
+        hold = np.where(self.has_target[:, None], self.last_target, measured)
+        self.last_target = np.where(self.damping[:, None], hold, target)
+        self.has_target |= ~self.damping
+        out = self.last_target[:, self.to_robot]
         return out[0] if one else out
 
     def torques(self, target, q, dq, clamp=True):
         """Joint PD (run at 1 kHz) in the robot's order, clamped to the torque limits (clamp=False:
-        the PD's demand before the clamp); damping mode: tau = -kd dq."""
+        the PD's demand before the clamp); damping mode: tau = -kd dq (0 for a non-finite dq)."""
         one = np.ndim(target) == 1
-        target, q, dq = (np.atleast_2d(np.asarray(x, dtype=np.float64))[:, self.to_bundle] for x in (target, q, dq))
+        target, q, dq = (a[:, self.to_bundle] for a in self._inputs(target=target, q=q, dq=dq))
         tau = self.kp * (target - q) - self.kd * dq
-        tau = np.where(self.damping[:, None], -self.damping_kd * np.nan_to_num(dq), tau)
-        tau = np.nan_to_num(tau)
+        tau = np.where(self.damping[:, None], -self.damping_kd * np.where(np.isfinite(dq), dq, 0.0), tau)
+        tau = np.where(np.isfinite(tau), tau, 0.0)
         if clamp:
             tau = np.clip(tau, -self.tau_max, self.tau_max)
         tau = tau[:, self.to_robot]

@@ -16,10 +16,8 @@ import platform
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from legged_srl.utils.cli import ArgumentParser, add_cfg_arg, apply_overrides, positive  # noqa: E402
-from legged_srl.utils.task_registry import task_registry  # noqa: E402
+from legged_srl.cli import ArgumentParser, add_cfg_arg, apply_overrides, device_of, positive
+from legged_srl.envs import task_registry
 
 
 def sync(device):
@@ -57,11 +55,9 @@ def env_rate(env, seconds):
 
 
 def make_runner(env, train_cfg):
-    from legged_srl.utils.ppo import SrlRunner, rsl_rl_cfg
+    from legged_srl.rl.runner import SrlRunner, rsl_rl_cfg
 
-    cfg = rsl_rl_cfg(train_cfg)
-    env.num_steps_per_env = cfg["num_steps_per_env"]
-    runner = SrlRunner(env, cfg, log_dir=None, device=str(env.device))
+    runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=None, device=str(env.device))
     runner.learn(1)   # compile / capture outside the timing
     sync(env.device)
     return runner
@@ -72,15 +68,16 @@ def ppo_rate(runner, iterations):
     t0 = time.perf_counter()
     runner.learn(iterations)
     sync(env.device)
-    return iterations * env.num_steps_per_env * env.num_envs / (time.perf_counter() - t0)
+    return iterations * runner.cfg["num_steps_per_env"] * env.num_envs / (time.perf_counter() - t0)
 
 
-BREAKDOWN = ("act", "env_step", "store", "returns", "update")
+BREAKDOWN = ("act", "env_step", "store", "returns", "update", "log")
 
 
 def ppo_breakdown(runner, iterations):
     """ms per PPO iteration in each part of rsl_rl's learn loop, the same calls in the same order:
-    policy act, env step, storing the transition (+ episode logging), returns, update. A device
+    policy act, env step, storing the transition (+ episode bookkeeping), returns, update, the log
+    (the env's episode statistics: the iteration's one host read). A device
     sync closes each part, so on a GPU the parts add up to a little more than an iteration of
     learn() (which overlaps them)."""
     import torch
@@ -98,13 +95,16 @@ def ppo_breakdown(runner, iterations):
     obs = env.get_observations().to(dev)
     for _ in range(iterations):
         with torch.inference_mode():
-            for _ in range(env.num_steps_per_env):
+            for _ in range(runner.cfg["num_steps_per_env"]):
                 actions = part("act", alg.act, obs)
                 obs, rewards, dones, extras = part("env_step", env.step, actions.to(env.device))
                 part("store", lambda: (alg.process_env_step(obs, rewards, dones, extras),
                                        runner.logger.process_env_step(rewards, dones, extras)))
             part("returns", alg.compute_returns, obs)
         part("update", alg.update)
+        part("log", lambda: runner.logger.log(it=0, start_it=0, total_it=1, collect_time=0.0, learn_time=0.0, loss_dict={},
+                                              learning_rate=alg.learning_rate, action_std=alg.get_policy().output_std,
+                                              rnd_weight=None))
     return {k: v / iterations for k, v in ms.items()}
 
 
@@ -142,7 +142,7 @@ def main(argv=None):
     p.add_argument("--seconds", type=positive(float), default=3.0, help="timing window per measurement")
     p.add_argument("--ppo_iterations", type=positive(int, zero=True), default=5, help="0 skips the PPO measurement")
     p.add_argument("--breakdown", action="store_true",
-                   help="also time each part of a PPO iteration (act, env step, store, returns, update)")
+                   help="also time each part of a PPO iteration (act, env step, store, returns, update, log)")
     p.add_argument("--feedforward", action="store_true",
                    help="also time the SLIP FSM + IK alone per control step, on torch and on numpy")
     p.add_argument("--json", help="write the results to this file")
@@ -150,7 +150,6 @@ def main(argv=None):
     args = p.parse_args(argv)
     import torch
 
-    from legged_srl.utils.ppo import device_of
     try:
         device_of(args.device)
     except ValueError as e:

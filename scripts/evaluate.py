@@ -3,62 +3,48 @@ side by side; write JSON, a Markdown table and the paper's figures (PNG).
 
     python scripts/evaluate.py --task go2_jump --trials 1000             # the shipped bundle
     python scripts/evaluate.py --task x02_jump --load_run RUN --trials 200 --out logs/eval/x02
-    python scripts/evaluate.py --task go2_jump --trials 5                 # CI smoke run
     python scripts/evaluate.py --table performance --robot go2            # paper Table performance
     python scripts/evaluate.py --table performance --robot go2 --methods rlonly nofsm   # only those rows
 
 With --table performance it trains what is missing (runs perf_<method>_s<seed> under
 logs/<task>/; existing ones are reused), exports, evaluates in sim2sim and prints our numbers beside
-the paper's (legged_srl/utils/table.py).
+the paper's (legged_srl/eval/table.py).
 
 A trial is one 10 s episode; it succeeds if the robot never exceeds 30 deg pitch or roll. Jumps are
 counted per episode (flights with every foot off the ground). The training backend runs the bundle's
-ONNX policy in the training env at the physics step it trained at (the bundle's sim_dt; its noisy
-observation, auto-reset off for the trial); sim2sim runs it
-through the deploy runtime in plain MuJoCo at 1 kHz.
+ONNX policy in the training env at the physics step and with the feedforward it trained with (its
+noisy observation, auto-reset off for the trial); sim2sim runs it through the deploy runtime in plain
+MuJoCo at 1 kHz.
 """
 import datetime
 import json
 import os
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
-
-from legged_srl import LOGS_DIR  # noqa: E402
-from legged_srl.utils.cli import ArgumentParser, positive  # noqa: E402
-from legged_srl.utils.table import METHOD_KEYS  # noqa: E402
-from legged_srl.utils.task_registry import task_registry  # noqa: E402
+from legged_srl import LOGS_DIR
+from legged_srl.cli import ArgumentParser, device_of, positive, writable_dir
+from legged_srl.envs import task_registry
+from legged_srl.eval.table import METHOD_KEYS
 
 # Paper, Table performance (SRL success rates) and Table metrics (X02-lite, one cycle).
 PAPER = {"x02": {"success": 0.985, "peak_velocity": 2.011, "jump_height": 0.127, "flight_time": 0.723},
          "go2": {"success": 0.998}}
 
 
-def train_backend_cfg(task, meta, trials, domain_rand):
-    """The training env of a bundle's trials: its task at the physics step and with the feedforward
-    the policy trained with (the bundle's sim_dt and feedforward), ``trials`` worlds, on the task's
-    full box."""
-    cfg, _ = task_registry.get_cfgs(task)
-    cfg.env.num_envs = trials
-    cfg.domain_rand.enabled = domain_rand
-    cfg.terrain.box_curriculum = False
-    cfg.assist.attitude_w = 0.0
-    cfg.sim.dt = float(meta.get("sim_dt", cfg.sim.dt))
-    cfg.control.feedforward = meta.get("feedforward", cfg.control.feedforward)
-    return cfg
-
-
-def train_backend_trials(task, bundle, meta, trials, domain_rand, sim, device, seed):
+def train_backend_trials(task, meta, bundle, trials, domain_rand, sim, device, seed):
+    """The bundle's ONNX policy in the training env (``legged_srl.eval.rollout``) for one episode of
+    ``trials`` worlds: its task at the bundle's physics step, feedforward and PD."""
     import numpy as np
     import onnxruntime as ort
     import torch
 
-    from legged_srl.utils.metrics import env_recorder, record_env_step
+    from legged_srl.eval.metrics import env_recorder, record_env_step
+    from legged_srl.eval.rollout import eval_env_cfg, make_eval_env
 
-    cfg = train_backend_cfg(task, meta, trials, domain_rand)
-    env = task_registry.get_env_class(task)(cfg, sim_backend=sim, sim_device=device, seed=seed)
-    env.use_pd_gains(meta)  # the bundle's PD, as on the robot
+    cfg, _ = task_registry.get_cfgs(task)
+    cfg.sim.dt = float(meta["sim_dt"])
+    cfg.control.feedforward = meta["feedforward"]
+    env = make_eval_env(task, eval_env_cfg(cfg, trials, domain_rand), meta, sim, device, seed)
     sess = ort.InferenceSession(os.path.join(bundle, "policy.onnx"), providers=["CPUExecutionProvider"])
     rec = env_recorder(env)
     obs = env.get_observations()
@@ -71,7 +57,7 @@ def train_backend_trials(task, bundle, meta, trials, domain_rand, sim, device, s
 
 def main(argv=None):
     p = ArgumentParser(description="Evaluate a policy on the training backend and in sim2sim.")
-    p.add_argument("--task", default="go2_jump")
+    p.add_argument("--task", default="go2_jump", help=f"task name: {', '.join(task_registry.names())}")
     p.add_argument("--bundle", help="bundle folder (default deploy/policies/<task>)")
     p.add_argument("--load_run", help="evaluate a training run instead: exports its checkpoint first")
     p.add_argument("--checkpoint", type=int, default=-1)
@@ -91,24 +77,28 @@ def main(argv=None):
     p.add_argument("--parallel", type=positive(int), default=1,
                    help="with --table: training runs at once (one GPU runs several side by side)")
     args = p.parse_args(argv)
-    if args.table:
-        return performance(p, args)
-    env_cfg, train_cfg = task_registry.get_cfgs(args.task, p)
-
-    from deploy.runtime import BundleError
-    from legged_srl.utils.ppo import device_of
-    from legged_srl.utils.sim2sim import open_runtime, run_sim2sim, summarize
-
     try:
         device = device_of(args.device)
     except ValueError as e:
         p.error(str(e))
-    bundle = args.bundle or os.path.join(ROOT, "deploy", "policies", args.task)
+    if args.table:
+        return performance(p, args, device)
+    env_cfg, train_cfg = task_registry.get_cfgs(args.task, p)
+
+    from deploy import POLICIES_DIR
+    from deploy.runtime import BundleError
+    from legged_srl.eval.figures import trace_plots
+    from legged_srl.eval.metrics import METRIC_ROWS, summarize
+    from legged_srl.eval.sim2sim import open_runtime, run_sim2sim
+
+    out = writable_dir(args.out or os.path.join(LOGS_DIR, "eval", f"{args.task}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}"), p,
+                       "output")
+    bundle = args.bundle or os.path.join(POLICIES_DIR, args.task)
     if args.load_run:
-        from legged_srl.utils.table import export_run
+        from legged_srl.eval.table import export_run
 
         try:
-            bundle = export_run(ROOT, args.task, os.path.join(LOGS_DIR, train_cfg.runner.experiment_name, args.load_run),
+            bundle = export_run(args.task, os.path.join(LOGS_DIR, train_cfg.runner.experiment_name, args.load_run),
                                 device, args.checkpoint)
         except RuntimeError as e:
             p.error(str(e))
@@ -118,25 +108,20 @@ def main(argv=None):
         p.error(str(e))
     meta = runtime.meta
     dr = not args.no_domain_rand
-    out = args.out or os.path.join(LOGS_DIR, "eval", f"{args.task}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}")
-    os.makedirs(out, exist_ok=True)
-
-    m_train, rec_train, backend, train_dt = train_backend_trials(args.task, bundle, meta, args.trials, dr, args.sim, device, args.seed)
+    m_train, rec_train, backend, train_dt = train_backend_trials(args.task, meta, bundle, args.trials, dr, args.sim,
+                                                                 device, args.seed)
     m_s2s, rec_s2s = run_sim2sim(runtime, env_cfg, args.trials, 10.0, dr, args.seed)
     s_train, s_s2s = summarize(m_train), summarize(m_s2s)
-    robot = meta["robot"].split("_")[0]
-    paper = PAPER.get(robot, {})
+    paper = PAPER.get(meta["robot"].split("_")[0], {})
     head = f"{args.task}: {args.trials} trials x 10 s, DR {'on' if dr else 'off'}"
     lines = [f"| {head} | training backend ({backend}, {train_dt * 1e3:g} ms step) | sim2sim (MuJoCo 1 kHz) | paper |",
              "|---|---|---|---|"]
-    from legged_srl.utils.sim2sim import METRIC_ROWS
-
+    nan = float("nan")
     for label, key, fmt in METRIC_ROWS:
         if key not in s_train and key not in s_s2s:
             continue
         f = lambda v: fmt.format(v) if v == v else "n/a"  # noqa: E731
         ref = paper.get(key)
-        nan = float("nan")
         lines.append(f"| {label} | {f(s_train.get(key, nan))} | {f(s_s2s.get(key, nan))} | {'' if ref is None else ref} |")
     md = "\n".join(lines)
     print(md)
@@ -146,31 +131,24 @@ def main(argv=None):
         json.dump({"task": args.task, "bundle": bundle, "trials": args.trials, "domain_rand": dr,
                    "training_backend": {"sim": backend, "sim_dt": train_dt, "summary": s_train},
                    "sim2sim": {"summary": s_s2s}, "paper": paper}, fh, indent=1)
-    from legged_srl.utils.figures import trace_plots
-
     files = trace_plots(out, {f"training ({backend})": rec_train.trace, "sim2sim": rec_s2s.trace}, args.task)
     print(f"wrote {out}/eval.json, eval.md, " + ", ".join(os.path.basename(f) for f in files))
     return 0
 
 
-def performance(p, args):
-    from legged_srl.utils.ppo import device_of
-    from legged_srl.utils.table import ROBOT_TASKS, performance_table
+def performance(p, args, device):
+    from legged_srl.eval.table import ROBOT_TASKS, performance_table
 
     task = ROBOT_TASKS[args.robot]
     _, train_cfg = task_registry.get_cfgs(task)
+    out = writable_dir(args.out or os.path.join(LOGS_DIR, "eval", f"performance_{args.robot}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}"),
+                       p, "output")
     try:
-        device = device_of(args.device)
-    except ValueError as e:
-        p.error(str(e))
-    try:
-        rows, md = performance_table(ROOT, os.path.join(LOGS_DIR, train_cfg.runner.experiment_name), args.robot,
+        rows, md = performance_table(os.path.join(LOGS_DIR, train_cfg.runner.experiment_name), args.robot,
                                      args.seeds, args.max_iterations or train_cfg.runner.max_iterations,
                                      args.num_envs, args.trials, device, parallel=args.parallel, methods=args.methods)
     except RuntimeError as e:
         p.error(str(e))
-    out = args.out or os.path.join(LOGS_DIR, "eval", f"performance_{args.robot}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}")
-    os.makedirs(out, exist_ok=True)
     print(md)
     with open(os.path.join(out, "performance.md"), "w") as fh:
         fh.write(md + "\n")

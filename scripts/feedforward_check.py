@@ -7,37 +7,26 @@ Plain MuJoCo at the training step, DR off, the joint PD tracking a_ff from the S
 CoM (y), the CoM velocity next to the SLIP's, the trunk's pitch rate and the largest PD error.
 Then the push phase (state 1) summed: the impulses the ground gave and what the SLIP's take-off
 needs. A robot that follows its reference gets a forward impulse near the SLIP's and little moment.
-``--hold_attitude W`` adds an outside torque on the trunk, a critically damped PD toward level with
-natural frequency W rad/s on the whole robot's inertia about its CoM, as an ideal attitude controller
-would: what the legs' push gives when the trunk cannot turn.
 """
-import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from legged_srl.utils.cli import ArgumentParser, add_cfg_arg, apply_overrides  # noqa: E402
-from legged_srl.utils.task_registry import task_registry  # noqa: E402
+from legged_srl.cli import ArgumentParser, add_cfg_arg, apply_overrides, positive
+from legged_srl.envs import task_registry
 
 
 def main(argv=None):
     parser = ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--task", default="go2_jump", help=f"one of {', '.join(task_registry.names())}")
-    parser.add_argument("--steps", type=int, default=110, help="control steps (the first jump: ~100)")
-    parser.add_argument("--hold_attitude", type=float, default=0.0, metavar="W",
-                        help="hold the trunk level with an outside PD torque of natural frequency W rad/s (0: off)")
+    parser.add_argument("--steps", type=positive(int), default=110, help="control steps (the first jump: ~100)")
     add_cfg_arg(parser)
     args = parser.parse_args(argv)
-    if not 0 <= args.hold_attitude <= 50:
-        parser.error(f"--hold_attitude must be in [0, 50] rad/s, got {args.hold_attitude}")
     cfg, train_cfg = task_registry.get_cfgs(args.task, parser)
     apply_overrides(cfg, train_cfg, args.cfg, parser)
     import mujoco
     import numpy as np
 
-    from legged_srl.obs import quat_to_rpy
+    from legged_srl.math import quat_to_rpy
     from legged_srl.sim import default_qpos, load_model
-    from legged_srl.sim.assist import attitude_hold_torque, hold_inertia
     from legged_srl.sim.model import joint_qpos_adr
     from legged_srl.slip.feedforward import make_feedforward
     from legged_srl.slip.fsm import ACCEL
@@ -56,13 +45,8 @@ def main(argv=None):
     decimation = int(round(dt / m.opt.timestep))
     mass = float(m.body_subtreemass[0])
     f6, push, push_vx = np.zeros(6), np.zeros(3), 0.0
-    base = int(m.jnt_bodyid[0])
     x0, slip_x0 = float(d.subtree_com[0][0]), float(ff.gen.targets().com_pos[0, 0])
-    inertia = hold_inertia(m, cfg)
-    kp = inertia * args.hold_attitude ** 2
-    held = f", trunk held level (W {args.hold_attitude:g} rad/s, kp {np.round(kp, 1).tolist()} N m/rad)" \
-        if args.hold_attitude else ""
-    print(f"{args.task}: SLIP feedforward alone, plain MuJoCo at {m.opt.timestep} s, DR off, mass {mass:.1f} kg{held}")
+    print(f"{args.task}: SLIP feedforward alone, plain MuJoCo at {m.opt.timestep} s, DR off, mass {mass:.1f} kg")
     print(f"{'step':>4} {'state':>5} {'F_x (N)':>8} {'F_z (N)':>8} {'M_y (Nm)':>9} {'v_x robot/SLIP':>15} "
           f"{'v_z robot/SLIP':>15} {'pitch rate':>10} {'PD err (rad)':>12}")
     for k in range(args.steps):
@@ -70,8 +54,6 @@ def main(argv=None):
         d.ctrl[:] = a_ff[0]
         force, moment = np.zeros(3), np.zeros(3)
         for _ in range(decimation):
-            if args.hold_attitude:
-                d.xfrc_applied[base, 3:6] = attitude_hold_torque(d.qpos[3:7], d.qvel[3:6], inertia, args.hold_attitude)
             mujoco.mj_step(m, d)
             for i in range(d.ncon):
                 c = d.contact[i]

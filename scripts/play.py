@@ -2,85 +2,63 @@
 
     python scripts/play.py --task go2_jump                        # latest run, latest checkpoint
     python scripts/play.py --task go2_jump --load_run RUN --checkpoint 300 --bundle deploy/policies/go2_jump
-
     python scripts/play.py --task go2_jump --video                # + play/play.mp4 of world 0
 
-Writes policy.onnx (normalizer inside, metadata) and deploy.yaml to
-logs/<experiment>/<run>/exported/ (and to --bundle when given), prints the jump metrics and the
-reward per SLIP state (each weighted term, the total before clipping, how often it is < 0), and writes
-the figures of world 0 (velocity vs target, body-position error, foot error; PNG) to
-logs/<experiment>/<run>/play/. --video renders world 0 to play.mp4 there with MuJoCo's offscreen
-renderer (EGL on a GPU machine, OSMesa on a CPU machine; MUJOCO_GL overrides).
+The run is its config.yaml: the env it trained in, with the PD gains it trained with. Writes
+policy.onnx (normalizer inside, metadata) and deploy.yaml to logs/<experiment>/<run>/exported/ (and
+to --bundle when given), prints the jump metrics and the reward per SLIP state (each weighted term,
+the total before clipping, how often it is < 0), and writes the figures of world 0 (velocity vs
+target, body-position error, foot error; PNG) to logs/<experiment>/<run>/play/. --video renders
+world 0 to play.mp4 there with MuJoCo's offscreen renderer (EGL on a GPU machine, OSMesa on a CPU
+machine; MUJOCO_GL overrides).
 """
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from legged_srl import LOGS_DIR  # noqa: E402
-from legged_srl.utils.cli import ArgumentParser, add_cfg_arg, add_legged_gym_args, apply_overrides  # noqa: E402
-from legged_srl.utils.config import trained_settings  # noqa: E402
-from legged_srl.utils.curves import run_config  # noqa: E402
-from legged_srl.utils.task_registry import task_registry  # noqa: E402
-
-
-def trained_gains(env, run_dir, run_cfg):
-    """Run (and export) with the PD gains the policy was trained with, recorded in the run's
-    config.yaml (run_cfg), even if the MJCF's gains have changed since."""
-    facts = run_cfg.get("model_facts")
-    if not facts:
-        print(f"note: {os.path.join(run_dir, 'config.yaml')} records no PD gains; using the model's current ones")
-        return
-    if facts["kp"] != env.model.actuator_gainprm[:, 0].tolist() or facts["kd"] != (-env.model.actuator_biasprm[:, 2]).tolist():
-        print("note: the model's PD gains changed since training; rolling out and exporting with the trained ones")
-        env.use_pd_gains(facts)
+from legged_srl import LOGS_DIR
+from legged_srl.cli import ArgumentParser, add_cfg_arg, add_legged_gym_args, apply_overrides, device_of, positive
+from legged_srl.envs import task_registry
 
 
 def main(argv=None):
     p = ArgumentParser(description="Roll out a policy and export policy.onnx + deploy.yaml.")
     add_legged_gym_args(p)
-    p.add_argument("--steps", type=int, default=999, help="control steps to roll out (999: one episode, before its time-out reset)")
+    p.add_argument("--steps", type=positive(int), default=999,
+                   help="control steps to roll out (999: one episode, before its time-out reset)")
     p.add_argument("--bundle", help="also write the bundle to this folder (e.g. deploy/policies/go2_jump)")
     p.add_argument("--no_domain_rand", action="store_true")
     p.add_argument("--video", action="store_true", help="render world 0 to <run>/play/play.mp4")
     add_cfg_arg(p, help="roll out under a task config value the run did not train with, as in train.py "
-                    "(e.g. terrain.box_height=0.1); applied after the run's own settings")
+                    "(e.g. terrain.box_height=0.1); applied on top of the run's config")
     args = p.parse_args(argv)
     if args.video:
-        from legged_srl.utils.video import choose_gl
+        from legged_srl.eval.video import choose_gl
 
         choose_gl()   # before mujoco is imported
     env_cfg, train_cfg = task_registry.get_cfgs(args.task, p)
 
     import torch
 
-    from legged_srl.utils.export import export_bundle
-    from legged_srl.utils.figures import trace_plots
-    from legged_srl.utils.metrics import RewardByState, env_recorder, record_env_step
-    from legged_srl.utils.ppo import SrlRunner, device_of, check_checkpoint, find_checkpoint, rsl_rl_cfg
+    from legged_srl.eval.figures import trace_plots
+    from legged_srl.eval.metrics import RewardByState, env_recorder, record_env_step
+    from legged_srl.eval.rollout import eval_env_cfg, make_eval_env
+    from legged_srl.rl.checkpoints import check_checkpoint, find_checkpoint, load_run
+    from legged_srl.rl.export import export_bundle
+    from legged_srl.rl.runner import SrlRunner, rsl_rl_cfg
 
     try:
         device = device_of(args.device)
         log_root = os.path.join(LOGS_DIR, args.experiment_name or train_cfg.runner.experiment_name)
         path = find_checkpoint(log_root, args.load_run, args.checkpoint)
         check_checkpoint(path)
+        run_dir = os.path.dirname(path)
+        run = load_run(run_dir, args.task, env_cfg, train_cfg)
     except ValueError as e:
         p.error(str(e))
-    env_cfg.env.num_envs = args.num_envs or 16
-    env_cfg.terrain.box_curriculum = False   # the task's full box, not a training level
-    env_cfg.assist.attitude_w = 0.0           # the policy alone, as the bundle will run
-    env_cfg.rewards.late_stage_iteration = 0  # the reward table below: the weights a trained policy ends with
-    if args.no_domain_rand:
-        env_cfg.domain_rand.enabled = False
-    run_dir = os.path.dirname(path)
-    run_cfg = run_config(run_dir)
-    trained_settings(env_cfg, run_cfg, "rolling out")
+    eval_env_cfg(env_cfg, args.num_envs or 16, domain_rand=not args.no_domain_rand)
     apply_overrides(env_cfg, train_cfg, args.cfg, p)
-    env = task_registry.make_env(args.task, env_cfg, p, sim_backend=args.sim, sim_device=device)
-    trained_gains(env, run_dir, run_cfg)
-    cfg = rsl_rl_cfg(train_cfg)
-    env.num_steps_per_env = cfg["num_steps_per_env"]
-    runner = SrlRunner(env, cfg, log_dir=None, device=device)
+    env = make_eval_env(args.task, env_cfg, run["model_facts"], args.sim, device, parser=p)
+    runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=None, device=device)
     try:
         runner.load_checkpoint(path)
     except ValueError as e:
@@ -89,7 +67,7 @@ def main(argv=None):
     play_dir = os.path.join(run_dir, "play")
     video = None
     if args.video:
-        from legged_srl.utils.video import FRAME_EVERY, VideoError, VideoRecorder
+        from legged_srl.eval.video import FRAME_EVERY, VideoError, VideoRecorder
 
         try:
             video = VideoRecorder(env.model, env_cfg.asset.base_body, fps=1.0 / (FRAME_EVERY * env.dt))
@@ -107,7 +85,7 @@ def main(argv=None):
             by_state.update(env.targets.state.cpu().numpy(), env.reward_terms.cpu().numpy())
             if video is not None and i % FRAME_EVERY == 0:
                 video.add(env.sim.qpos[0].cpu().numpy())
-    s = env.jump.summary(torch.arange(env.num_envs, device=env.device))
+    s = env.jump.summary()
     print(f"{args.task} ({path}): {env.num_envs} envs x {args.steps} steps, falls {falls}, "
           f"jumps/env {s['jumps'].mean():.1f}, apex {s['apex'].mean():.3f} m, flight {s['flight_time'].mean():.3f} s, "
           f"distance/jump {s['distance'].mean():.3f} m (command {tuple(env_cfg.commands.jump_distance)})")
@@ -117,8 +95,7 @@ def main(argv=None):
         files.append(video.save(os.path.join(play_dir, "play.mp4")))
         video.close()
     print("wrote " + ", ".join(os.path.relpath(f) for f in files))
-    outs = [os.path.join(run_dir, "exported")] + ([args.bundle] if args.bundle else [])
-    for out in outs:
+    for out in [os.path.join(run_dir, "exported")] + ([args.bundle] if args.bundle else []):
         export_bundle(runner.alg.get_policy(), env, args.task, out)
         print(f"bundle written: {out}/policy.onnx, {out}/deploy.yaml")
     return 0

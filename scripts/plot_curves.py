@@ -10,10 +10,8 @@ apex and distance per jump, each against the PPO iteration.
 import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from legged_srl.utils.cli import ArgumentParser  # noqa: E402
-from legged_srl.utils.curves import CONVERGED_LENGTH, EPISODE_LENGTH, read_run  # noqa: E402
+from legged_srl.cli import ArgumentParser
+from legged_srl.eval.curves import CONVERGED_LENGTH, EPISODE_LENGTH, read_run
 
 PANELS = [(EPISODE_LENGTH, "mean episode length"), ("Train/mean_reward", "mean reward"),
           ("/jump/apex", "apex (m)"), ("/jump/distance", "distance per jump (m)")]

@@ -5,26 +5,23 @@ and for each curriculum level how far its feet pass over the box's front face an
     python scripts/slip_reference.py --task x02_jump [--seconds 10]
     python scripts/slip_reference.py --task go2_box_jump
 """
-import os
 import sys
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from legged_srl.utils.cli import ArgumentParser, add_cfg_arg, apply_overrides  # noqa: E402
-from legged_srl.utils.task_registry import task_registry  # noqa: E402
+from legged_srl.cli import ArgumentParser, add_cfg_arg, apply_overrides, positive
+from legged_srl.envs import task_registry
 
 
 def main(argv=None):
     parser = ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--task", default="x02_jump", help=f"one of {', '.join(task_registry.names())}")
-    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--seconds", type=positive(float), default=10.0)
     add_cfg_arg(parser)
     args = parser.parse_args(argv)
     cfg, train_cfg = task_registry.get_cfgs(args.task, parser)
     apply_overrides(cfg, train_cfg, args.cfg, parser)
     from legged_srl.slip import SlipFSM
     from legged_srl.slip.fsm import LANDING
-    from legged_srl.utils.metrics import ground_height
+    from legged_srl.slip.terrain import landing_height
 
     try:
         fsm = SlipFSM(cfg.slip, 1, tuple(cfg.commands.jump_distance), backend="numpy")
@@ -40,7 +37,7 @@ def main(argv=None):
     for _ in range(int(args.seconds / dt)):
         j, was = int(fsm.jumps[0]), int(fsm.state[0])
         if box:   # as the env: the terrain one command ahead of the foot
-            fsm.landing_height = ground_height(fsm.p_f[:, 0] + fsm.command, cfg.terrain)
+            fsm.landing_height = landing_height(fsm, cfg.terrain)
         fsm.step(dt)
         if int(fsm.state[0]) == LANDING and was != LANDING:
             touchdown = (float(fsm.p_m[0, 0]), float(fsm.p_m[0, 1]))

@@ -6,7 +6,8 @@
     torchrun --nproc_per_node=2 scripts/train.py --task go2_jump # several GPUs (or ranks on the CPU: --device cpu)
 
 Logs: logs/<experiment>/<date_time>_<run_name>/ with tensorboard events, model_<it>.pt
-checkpoints and the resolved config (config.yaml). Ctrl-C (or SIGTERM) writes a checkpoint first.
+checkpoints and the resolved config (config.yaml). --resume continues a run with its config.yaml
+whole, the command line on top. Ctrl-C (or SIGTERM) writes a checkpoint first.
 """
 import datetime
 import os
@@ -14,12 +15,9 @@ import signal
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from legged_srl import LOGS_DIR  # noqa: E402
-from legged_srl.utils.cli import ArgumentParser, add_cfg_arg, add_legged_gym_args, apply_overrides, positive  # noqa: E402
-from legged_srl.utils.task_registry import task_registry  # noqa: E402
-
+from legged_srl import LOGS_DIR
+from legged_srl.cli import ArgumentParser, add_cfg_arg, add_legged_gym_args, apply_overrides, device_of, positive, writable_dir
+from legged_srl.envs import task_registry
 
 CPU_NUM_ENVS = 64  # native MuJoCo on 2 cores: ~4k env steps/s, one PPO iteration in about half a second
 
@@ -27,29 +25,24 @@ CPU_NUM_ENVS = 64  # native MuJoCo on 2 cores: ~4k env steps/s, one PPO iteratio
 def parse(argv):
     p = ArgumentParser(description="Train an SRL jumping policy with PPO.")
     add_legged_gym_args(p)
-    p.set_defaults(num_envs=None, max_iterations=None)
-    for a in p._actions:
-        if a.dest in ("num_envs", "max_iterations"):
-            a.type = positive(int)
-    p.add_argument("--preset", default="default", choices=("default", "paper"),
-                   help="PPO preset: default (thousands of envs, tuned for one GPU) or paper (its tables, 32 envs)")
+    p.add_argument("--preset", choices=("default", "paper"),
+                   help="PPO preset of a new run: default (thousands of envs, tuned for one GPU) or paper (its tables, 32 envs)")
     p.add_argument("--feedforward", choices=("slip", "oscillator", "none"),
                    help="a_ff source: slip (SRL), oscillator (w/o FSM ablation), none (RL-only PPO baseline)")
     p.add_argument("--disable_reward", action="append", default=[], metavar="NAME",
-                   help="switch a reward term off by name (e.g. velocity: the w/o velocity reward ablation)")
+                   help="switch a reward term off by name, its weights to 0 (velocity: the w/o velocity reward ablation)")
     p.add_argument("--no_domain_rand", action="store_true", help="switch domain randomization off")
     p.add_argument("--init_from", metavar="BUNDLE",
                    help="start the actor from a deploy bundle's policy (e.g. deploy/policies/x02_jump) to fine-tune it; "
-                        "the critic starts fresh; the exploration std is the bundle's if it carries one, else "
-                        "policy.init_noise_std (0.2: set about 0.05 for the shipped bundles, see the README)")
+                        "the critic starts fresh; the exploration std is the bundle's where it carries one, else "
+                        "policy.init_noise_std (0.2: set about 0.05 for the shipped bundles)")
     p.add_argument("--critic_warmup", type=positive(int, zero=True), default=100, metavar="N",
                    help="with --init_from: the first N PPO updates train the fresh critic alone (the actor put back after "
                         "each), at a fixed learning rate of 1e-3; then the run's schedule applies (the adaptive one "
                         "from its 1e-5 floor); --resume of a run cut short during the warm-up finishes it")
     add_cfg_arg(p, help="override a task or PPO config value, e.g. rewards.late_stage_iteration=100 or policy.init_noise_std=0.2 (YAML value); "
-                    "one entry of a mapping: rewards.weights.body_pos=[1,1] ([early, late] weights)")
-    args = p.parse_args(argv)
-    return p, args
+                    "one entry of a mapping: rewards.weights.velocity=[4,4] ([early, late] weights)")
+    return p, p.parse_args(argv)
 
 
 def main(argv=None):
@@ -58,27 +51,39 @@ def main(argv=None):
 
     import torch
 
+    from legged_srl.rl.checkpoints import check_checkpoint, find_checkpoint, load_run, write_run_config
+    from legged_srl.rl.presets import apply_preset
+    from legged_srl.rl.runner import SrlRunner, rsl_rl_cfg
     from legged_srl.sim.model import model_facts
-    from legged_srl.utils.config import RESUMED_REWARD_SETTINGS, TRAINED_SETTINGS, class_to_dict, plain, trained_settings
-    from legged_srl.utils.curves import run_config
-    from legged_srl.utils.ppo import SrlRunner, apply_preset, device_of, check_checkpoint, find_checkpoint, rsl_rl_cfg
 
     world = int(os.getenv("WORLD_SIZE", "1"))
     rank = int(os.getenv("LOCAL_RANK", "0"))
+    if args.resume and args.init_from:
+        parser.error("--resume and --init_from: give one (a checkpoint to continue, or a bundle to start from)")
+    if args.resume and args.preset:
+        parser.error("--preset sets up a new run; a resumed run keeps its own (its config.yaml)")
+    if not args.resume and (args.load_run != "-1" or args.checkpoint != -1):
+        parser.error("--load_run/--checkpoint pick the checkpoint to continue: add --resume "
+                     "(or --init_from BUNDLE to start from an exported policy)")
     try:
         device = device_of(args.device)
         if world > 1 and device != "cpu":
             device = f"cuda:{rank}"   # torchrun: one GPU per rank (on the CPU: ranks over gloo)
-        if device.startswith("cuda") and not torch.cuda.is_available():
-            raise ValueError(f"--device {device}: no CUDA GPU here; use --device cpu")
-        apply_preset(env_cfg, train_cfg, args.preset)
+        resume_path = None
+        if args.resume:   # the run's config whole; the command line below goes on top
+            log_root = os.path.join(LOGS_DIR, args.experiment_name or train_cfg.runner.experiment_name)
+            resume_path = find_checkpoint(log_root, args.load_run, args.checkpoint)
+            check_checkpoint(resume_path)
+            load_run(os.path.dirname(resume_path), args.task, env_cfg, train_cfg)
+        else:
+            apply_preset(env_cfg, train_cfg, args.preset or "default")
+            if device == "cpu" and not args.num_envs and (args.preset or "default") == "default":
+                env_cfg.env.num_envs = CPU_NUM_ENVS
+                print(f"CPU run: {CPU_NUM_ENVS} envs (the GPU default is thousands; --num_envs to change)")
     except ValueError as e:
         parser.error(str(e))
     if args.num_envs:
         env_cfg.env.num_envs = args.num_envs
-    elif device == "cpu" and args.preset == "default":
-        env_cfg.env.num_envs = CPU_NUM_ENVS
-        print(f"CPU run: {CPU_NUM_ENVS} envs (the GPU default is thousands; --num_envs to change)")
     if args.seed is not None:
         train_cfg.seed = args.seed
     if args.max_iterations:
@@ -92,47 +97,21 @@ def main(argv=None):
     for name in args.disable_reward:
         if name not in env_cfg.rewards.weights:
             parser.error(f"--disable_reward {name!r}: reward terms are {', '.join(env_cfg.rewards.weights)}")
-        env_cfg.rewards.disabled = list(env_cfg.rewards.disabled) + [name]
+        env_cfg.rewards.weights = {**env_cfg.rewards.weights, name: (0.0, 0.0)}
     if args.no_domain_rand:
         env_cfg.domain_rand.enabled = False
     apply_overrides(env_cfg, train_cfg, args.cfg, parser)
     torch.manual_seed(train_cfg.seed + rank)
 
-    log_root = os.path.join(LOGS_DIR, train_cfg.runner.experiment_name)
-    resume_path = None
-    if args.resume and args.init_from:
-        parser.error("--resume and --init_from: give one (a checkpoint to continue, or a bundle to start from)")
-    if not args.resume and (args.load_run != "-1" or args.checkpoint != -1):
-        parser.error("--load_run/--checkpoint pick the checkpoint to continue: add --resume "
-                     "(or --init_from BUNDLE to start from an exported policy)")
-    if args.resume:
-        try:
-            resume_path = find_checkpoint(log_root, args.load_run, args.checkpoint)
-            check_checkpoint(resume_path)
-        except ValueError as e:
-            parser.error(str(e))
-        # continue the run's own env (an ablation's feedforward, its reward terms, its physics step,
-        # DR on or off and its ramp, its attitude-hold curriculum) unless the command line sets them
-        given = {item.split("=", 1)[0] for item in args.cfg}   # checked SECTION.KEY=VALUE (apply_overrides)
-        given |= {"control.feedforward"} if args.feedforward else set()
-        given |= {"rewards.disabled"} if args.disable_reward else set()
-        given |= {"domain_rand.enabled"} if args.no_domain_rand else set()
-        trained_settings(env_cfg, run_config(os.path.dirname(resume_path)), "resuming", keep=given,
-                         settings=TRAINED_SETTINGS + (("domain_rand", "enabled"), ("domain_rand", "ramp_iterations"),
-                                                      ("domain_rand", "ramp_start"), ("assist", "attitude_w"),
-                                                      ("assist", "decay_iterations")) + RESUMED_REWARD_SETTINGS)
-        apply_overrides(env_cfg, train_cfg, args.cfg, parser)   # one weight given (rewards.weights.X) onto the run's
-
     t0 = time.time()
-    # a config the env refuses (a reward term, a weight, a kernel, a scene) is a one-line error
+    # a config the env refuses (a reward term, a weight, a scene) is a one-line error
     env = task_registry.make_env(args.task, env_cfg, parser, sim_backend=args.sim, sim_device=device,
                                  seed=train_cfg.seed + rank)
-    runner_cfg = rsl_rl_cfg(train_cfg)
-    env.num_steps_per_env = runner_cfg["num_steps_per_env"]
     stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
     run = stamp + (f"_{train_cfg.runner.run_name}" if train_cfg.runner.run_name else "")
-    log_dir = os.path.join(log_root, run) if rank == 0 else None
-    runner = SrlRunner(env, runner_cfg, log_dir=log_dir, device=device)
+    log_root = os.path.join(LOGS_DIR, train_cfg.runner.experiment_name)
+    log_dir = writable_dir(os.path.join(log_root, run), parser) if rank == 0 else None
+    runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=log_dir, device=device)
     if resume_path:
         try:
             runner.load_checkpoint(resume_path)
@@ -140,25 +119,19 @@ def main(argv=None):
             parser.error(str(e))
         print(f"resumed from {resume_path} at iteration {runner.current_learning_iteration}")
     if args.init_from:
-        from legged_srl.utils.export import load_bundle_actor
+        from legged_srl.rl.export import load_bundle_actor
 
         try:
             facts = load_bundle_actor(runner.alg.get_policy(), env, args.task, args.init_from)
         except ValueError as e:
             parser.error(str(e))
-        runner.freeze_actor_for(args.critic_warmup)
-        std = "the bundle's" if "action_std" in facts else f"{train_cfg.policy.init_noise_std} (policy.init_noise_std: the bundle carries none)"
+        runner.alg.start_critic_warmup(args.critic_warmup)
+        std = "the bundle's" if "action_std" in facts else f"policy.init_noise_std {train_cfg.policy.init_noise_std}"
         print(f"actor from the bundle {args.init_from}, exploration std {std}; "
               f"the fresh critic trains alone for {args.critic_warmup} iterations")
     if log_dir:
-        import yaml
-
-        os.makedirs(log_dir, exist_ok=True)
-        with open(os.path.join(log_dir, "config.yaml"), "w") as f:
-            yaml.safe_dump({"task": args.task, "env": plain(class_to_dict(env_cfg)),
-                            "train": plain(runner_cfg), "sim": type(env.sim).__name__, "device": device,
-                            "model_facts": plain(model_facts(env.model, env_cfg)),
-                            "resumed_from": resume_path, "init_from": args.init_from}, f, sort_keys=False)
+        write_run_config(log_dir, args.task, env_cfg, train_cfg, sim=type(env.sim).__name__, device=device,
+                         model_facts=model_facts(env.model, env_cfg), resumed_from=resume_path, init_from=args.init_from)
     print(f"{args.task}: {env.num_envs} envs on {type(env.sim).__name__} ({device}), "
           f"obs {env.n_obs}, actions {env.num_actions}, set-up {time.time() - t0:.1f} s, logs {log_dir}")
 

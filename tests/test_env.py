@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 import torch
 
-from legged_srl import obs as obs_decl
-from legged_srl.envs.base.legged_robot import tensor_slots
-from legged_srl.utils import xp
-from legged_srl.utils.cli import override
-from legged_srl.utils.task_registry import task_registry
+from legged_srl import observation
+from legged_srl.envs import task_registry
+from legged_srl.envs.base.graph_capture import tensor_slots
+from legged_srl.math import arrays
+from legged_srl.sim.base import all_worlds
 
 TASKS = ["x02_jump", "go2_jump"]
 
@@ -25,7 +25,13 @@ def make_env(task, n=4, dr=False, backend="mujoco", device="cpu", graph_step=Tru
         setattr(cfg.terrain, k, v)
     for k, v in over.items():
         setattr(cfg.control, k, v)
-    return task_registry.get_env_class(task)(cfg, sim_backend=backend, sim_device=device)
+    return task_registry.make_env(task, cfg, sim_backend=backend, sim_device=device)
+
+
+def clean_obs(env):
+    """The env's observation without noise, from its current state."""
+    values = observation.term_values(env.base_quat, env.lin_vel_base, env.ang_vel_base, env.q, env.dq, env.a_ff)
+    return observation.build(values, env.num_actions)
 
 
 @pytest.mark.parametrize("task,size", [("x02_jump", 28), ("go2_jump", 32)])
@@ -33,19 +39,19 @@ def test_observation_size_and_order(task, size):
     env = make_env(task)
     obs = env.get_observations()
     assert obs["policy"].shape == (4, size)
-    decl = obs_decl.declaration(env.num_actions)
+    decl = observation.declaration(env.num_actions)
     assert [t["name"] for t in decl] == ["base_lin_vel", "base_ang_vel", "pitch", "roll", "delta_action", "joint_vel"]
     # tilt the base by 0.2 rad pitch: the pitch slot reads it, in its declared place
     q = env.default_qpos.repeat(4, 1)
     q[:, 3:7] = torch.tensor([math.cos(0.1), 0, math.sin(0.1), 0])
-    env.sim.reset(None, q, torch.zeros(4, env.model.nv))
+    env.sim.reset(all_worlds(4), q, torch.zeros(4, env.model.nv))
     env._update_state()
-    clean = obs_decl.build(env._obs_values(), env.num_actions)
+    clean = clean_obs(env)
     start = {t["name"]: t["start"] for t in decl}
     torch.testing.assert_close(clean[:, start["pitch"]], torch.full((4,), 0.2), atol=1e-5, rtol=0)
     n = env.num_actions
     torch.testing.assert_close(clean[:, start["delta_action"]:start["delta_action"] + n], env.a_ff - env.q)
-    noise = obs_decl.noise_vector(n)
+    noise = observation.noise_vector(n)
     assert noise.shape == (size,) and noise[start["joint_vel"]] == pytest.approx(1.5 * 0.05)
 
 
@@ -56,10 +62,10 @@ def test_observation_noise_level_scales_the_policy_noise():
     for level in (0.0, 1.0):
         cfg, _ = task_registry.get_cfgs("go2_jump")
         cfg.env.num_envs, cfg.env.obs_noise_level, cfg.domain_rand.enabled = 4, level, False
-        env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+        env = task_registry.make_env("go2_jump", cfg, sim_backend="mujoco", sim_device="cpu")
         obs, _, _, _ = env.step(torch.zeros(4, env.num_actions))
         out[level] = (obs["policy"] - obs["privileged"][:, :env.n_obs]).abs()
-    half = torch.as_tensor(obs_decl.noise_vector(env.num_actions), dtype=torch.float32)
+    half = torch.as_tensor(observation.noise_vector(env.num_actions), dtype=torch.float32)
     assert out[0.0].max() == 0
     assert (out[1.0] <= half + 1e-6).all() and out[1.0].max() > 0.5 * half.max()
 
@@ -81,7 +87,7 @@ def test_reward_term_signs(task):
     q[:, env.qadr[knee]] += 0.3
     v = env.sim.qvel.clone()
     v[:, 1] = 1.0
-    env.sim.reset(None, q, v)
+    env.sim.reset(all_worlds(4), q, v)
     env._update_state()
     for k in ("orientation", "sync", "foot_pos", "velocity"):
         r = getattr(env, f"_reward_{k}")()
@@ -95,7 +101,7 @@ def test_termination_at_30_degrees(task):
     for i, deg in enumerate((29.0, 31.0)):
         h = math.radians(deg) / 2
         q[i, 3:7] = torch.tensor([math.cos(h), 0, math.sin(h), 0])
-    env.sim.reset(None, q, torch.zeros(2, env.model.nv))
+    env.sim.reset(all_worlds(2), q, torch.zeros(2, env.model.nv))
     env._update_state()
     env._check_termination()
     assert env.reset_buf.tolist() == [False, True]
@@ -117,7 +123,7 @@ def test_nan_world_is_reset_and_counted():
     env = make_env("go2_jump", n=3)
     v = env.sim.qvel.clone()
     v[1, 0] = float("nan")
-    env.sim.set_qvel(torch.tensor([1]), v[1:2])
+    env.sim.set_qvel(torch.tensor([False, True, False]), v)
     obs, rew, dones, extras = env.step(torch.zeros(3, env.num_actions))
     assert dones[1] and torch.isfinite(obs["policy"]).all() and torch.isfinite(rew).all()
     assert env.nan_resets == 1
@@ -130,15 +136,38 @@ def test_feedforward_none_sends_default_pose():
     torch.testing.assert_close(env.a_ff, env.default_joint_pos.expand(2, -1))
 
 
-def test_disabled_reward_is_off():
+def test_a_reward_term_weighted_zero_is_off():
+    """One way to switch a term off: weights (0, 0) (train.py --disable_reward sets them)."""
     cfg, _ = task_registry.get_cfgs("go2_jump")
     cfg.env.num_envs = 2
-    cfg.rewards.disabled = ["velocity"]
-    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
-    assert "velocity" not in env.episode_sums
-    cfg.rewards.disabled = ["nope"]
+    cfg.rewards.weights = {**cfg.rewards.weights, "velocity": (0.0, 0.0)}
+    env = task_registry.make_env("go2_jump", cfg, sim_backend="mujoco", sim_device="cpu")
+    assert "velocity" not in env.episode_sums and "velocity" not in env.reward_weights
+    assert set(env.episode_sums) == {"live", "orientation", "sync", "foot_pos"}
+    cfg.rewards.weights = {**cfg.rewards.weights, "nope": (1.0, 1.0)}
     with pytest.raises(ValueError, match="nope"):
-        task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+        task_registry.make_env("go2_jump", cfg, sim_backend="mujoco", sim_device="cpu")
+
+
+def test_set_iteration_switches_the_reward_stage_and_episode_log_reads_the_ended_episodes():
+    """The runner tells the env its PPO iteration: the early weights before
+    rewards.late_stage_iteration, the late ones from it on. episode_log() gives the statistics of
+    the episodes that ended since its last call, once."""
+    env = make_env("go2_jump", n=2)
+    late = env.cfg.rewards.late_stage_iteration
+    early_w = {k: w[0] for k, w in env.cfg.rewards.weights.items() if any(w)}
+    late_w = {k: w[1] for k, w in env.cfg.rewards.weights.items() if any(w)}
+    assert env.reward_weights == early_w
+    env.set_iteration(late - 1)
+    assert env.reward_weights == early_w
+    env.set_iteration(late)
+    assert env.reward_weights == late_w and env.episode_log()["/reward/late_stage"] == 1.0
+    env.episode_length_buf[:] = torch.tensor([998, 0])
+    for _ in range(2):
+        env.step(torch.zeros(2, env.num_actions))   # world 0 times out
+    log = env.episode_log()
+    assert log["/episode/fall_rate"] == 0.0 and log["/reward/live"] == pytest.approx(1.0)
+    assert "/reward/live" not in env.episode_log()   # read once
 
 
 def test_box_task_reference_lands_on_the_box():
@@ -188,14 +217,14 @@ def test_box_reference_carries_all_four_feet_onto_the_box():
     # and the jumps along its top for the rest of the episode stay on it (the terrain the env and
     # the reference assume is the box from its front face on)
     from legged_srl.sim.model import load_model
-    from legged_srl.utils.metrics import ground_height
+    from legged_srl.slip.terrain import landing_height
 
     m = load_model(cfg)
     box = m.geom("box")
     back = float(box.pos[0] + box.size[0])
     front_feet = max(h[0] for h in cfg.ik.hip_pos) + 0.05
     for _ in range(int(cfg.env.episode_length_s / cfg.control.control_dt)):
-        gen.landing_height = ground_height(gen.p_f[:, 0] + gen.command, t)
+        gen.landing_height = landing_height(gen, t)
         gen.step(cfg.control.control_dt)
     assert float(box.pos[0] - box.size[0]) == pytest.approx(t.box_front_x)
     assert int(gen.jumps[0]) >= 5 and float(gen.p_m[0, 0]) + front_feet + float(gen.command[0]) < back
@@ -233,25 +262,25 @@ def test_box_curriculum_moves_the_box_and_what_stands_on_it(backend):
     with every foot on the box goes one level up, any other one down (not below 0); the box the
     physics sees moves with it, and the reference lands at the new height."""
     env = make_env("go2_box_jump", n=3, backend=backend)
-    assert env.box_levels == 8 and torch.equal(env.box_level, torch.zeros(3, dtype=torch.long))
-    assert torch.allclose(env.box_height, torch.zeros(3))
+    assert env.box.levels == 8 and torch.equal(env.box.level, torch.zeros(3, dtype=torch.long))
+    assert torch.allclose(env.box.height, torch.zeros(3))
     front = env.cfg.terrain.box_front_x
-    env.box_level[:] = torch.tensor([3, 3, 0])
+    env.box.level[:] = torch.tensor([3, 3, 0])
     env.time_out_buf = torch.tensor([True, True, False])
     env.contact = torch.ones(3, 4, dtype=torch.bool)
     env.feet_world = torch.zeros(3, 4, 3)
     env.feet_world[:, :, 0] = torch.tensor([front + 0.1, front - 0.5, front + 0.1])[:, None]
     env._reset(torch.ones(3, dtype=torch.bool))
-    assert env.box_level.tolist() == [4, 2, 0]
+    assert env.box.level.tolist() == [4, 2, 0]
     h = 0.35 * torch.tensor([4, 2, 0]) / 7
-    assert torch.allclose(env.box_height, h)
+    assert torch.allclose(env.box.height, h)
     assert torch.allclose(env.ground_height(torch.full((3, 4), front + 0.2)), h[:, None].expand(3, 4))
     assert torch.allclose(env.ground_height(torch.full((3,), front - 0.1)), torch.zeros(3))
     # drop the robot onto the box top in every world: it comes to rest at each world's own height
     qpos = env.default_qpos.repeat(3, 1)
     qpos[:, 0] = front + 0.6
     qpos[:, 2] = h + 0.4
-    env.sim.reset(torch.arange(3), qpos, torch.zeros(3, env.model.nv))
+    env.sim.reset(all_worlds(3), qpos, torch.zeros(3, env.model.nv))
     for _ in range(100):
         env.sim.set_ctrl(env.default_joint_pos.expand(3, -1))
         env.sim.step()
@@ -264,7 +293,7 @@ def test_box_curriculum_raises_the_reference_with_the_box():
     """go2_box_jump's levels also step the reference from a long flat jump (push 3000 N/m, 0.65 m) to
     the box SLIP; a world takes its level's SLIP at its reset, the others keep theirs."""
     env = make_env("go2_box_jump", n=2)
-    k_rows, leans, dists = env._ref_levels
+    k_rows, leans, dists = env.box._references
     cfg = env.cfg
     assert float(k_rows[0, 2]) == pytest.approx(cfg.terrain.start_push_stiffness)
     assert k_rows[-1].tolist() == pytest.approx(list(cfg.slip.stiffness))
@@ -273,13 +302,13 @@ def test_box_curriculum_raises_the_reference_with_the_box():
     assert (torch.diff(dists) > 0).all() and (torch.diff(k_rows[:, 2]) > 0).all()
     gen = env.ff.gen
     assert torch.equal(gen.k_env, k_rows[[0, 0]]) and torch.allclose(gen.command, dists[[0, 0]])
-    env.box_level[:] = torch.tensor([5, 0])
+    env.box.level[:] = torch.tensor([5, 0])
     env.time_out_buf = torch.tensor([True, True])
     env.contact = torch.ones(2, 4, dtype=torch.bool)
     env.feet_world = torch.zeros(2, 4, 3)
     env.feet_world[:, :, 0] = cfg.terrain.box_front_x + 0.1
     env._reset(torch.tensor([True, False]))
-    assert env.box_level.tolist() == [6, 0]
+    assert env.box.level.tolist() == [6, 0]
     assert torch.equal(gen.k_env, k_rows[[6, 0]])
     assert torch.allclose(gen.fixed_lean, leans[[6, 0]]) and float(gen.command[0]) == pytest.approx(float(dists[6]))
 
@@ -288,33 +317,33 @@ def test_box_curriculum_levels_survive_a_checkpoint(tmp_path):
     """--resume continues the box curriculum: the checkpoint keeps each world's level, and a run
     resumed with more envs deals the saved levels out; a checkpoint without them (the go2_jump
     warm start) leaves every world at level 0."""
-    from legged_srl.utils.ppo import SrlRunner, rsl_rl_cfg
+    from legged_srl.rl.runner import SrlRunner, rsl_rl_cfg
 
     _, train_cfg = task_registry.get_cfgs("go2_box_jump")
     env = make_env("go2_box_jump", n=3)
-    env.box_level[:] = torch.tensor([5, 2, 7])
+    env.box.level[:] = torch.tensor([5, 2, 7])
     runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=None, device="cpu")
     path = str(tmp_path / "model_0.pt")
     runner.save(path)
     env2 = make_env("go2_box_jump", n=4)
     SrlRunner(env2, rsl_rl_cfg(train_cfg), log_dir=None, device="cpu").load_checkpoint(path)
-    assert env2.box_level.tolist() == [5, 2, 7, 5]
-    assert torch.allclose(env2.box_height, 0.35 * torch.tensor([5.0, 2, 7, 5]) / 7)
-    k_rows = env2._ref_levels[0]
+    assert env2.box.level.tolist() == [5, 2, 7, 5]
+    assert torch.allclose(env2.box.height, 0.35 * torch.tensor([5.0, 2, 7, 5]) / 7)
+    k_rows = env2.box._references[0]
     assert torch.equal(env2.ff.gen.k_env, k_rows[[5, 2, 7, 5]])   # the reference of each level too
     flat = make_env("go2_jump", n=2)
     flat_path = str(tmp_path / "model_flat.pt")
     SrlRunner(flat, rsl_rl_cfg(task_registry.get_cfgs("go2_jump")[1]), log_dir=None, device="cpu").save(flat_path)
     env3 = make_env("go2_box_jump", n=2)
     SrlRunner(env3, rsl_rl_cfg(train_cfg), log_dir=None, device="cpu").load_checkpoint(flat_path)
-    assert env3.box_level.tolist() == [0, 0]
+    assert env3.box.level.tolist() == [0, 0]
 
 
 def test_box_curriculum_off_puts_every_world_on_the_full_box():
     """What play.py and evaluate.py run (they switch the curriculum off): the 0.35 m box."""
     env = make_env("go2_box_jump", n=2, terrain={"box_curriculum": False})
-    assert torch.allclose(env.box_height, torch.full((2,), 0.35))
-    assert env._ref_levels is None and env.ff.gen.k_env is None and env.ff.gen.fixed_lean is None
+    assert torch.allclose(env.box.height, torch.full((2,), 0.35))
+    assert env.box._references is None and env.ff.gen.k_env is None and env.ff.gen.fixed_lean is None
 
 
 @pytest.mark.parametrize("backend", ["warp", "mujoco"])
@@ -322,7 +351,7 @@ def test_sim_buffer_sizes_from_the_config(backend):
     """sim.nconmax / sim.njmax size MuJoCo Warp's per-world buffers; native MuJoCo sizes its own."""
     cfg, _ = task_registry.get_cfgs("go2_jump")
     cfg.env.num_envs, cfg.sim.nconmax, cfg.sim.njmax = 2, 12, 60
-    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend=backend, sim_device="cpu")
+    env = task_registry.make_env("go2_jump", cfg, sim_backend=backend, sim_device="cpu")
     if backend == "warp":
         assert (env.sim.nconmax, env.sim.njmax) == (12, 60)
     env.step(torch.zeros(2, env.num_actions))
@@ -333,80 +362,11 @@ def test_env_runs_on_warp_backend():
     """The GPU code path (WarpSim) through the whole env, on Warp's CPU device."""
     cfg, _ = task_registry.get_cfgs("go2_jump")
     cfg.env.num_envs = 3
-    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="warp", sim_device="cpu")
+    env = task_registry.make_env("go2_jump", cfg, sim_backend="warp", sim_device="cpu")
     for _ in range(5):
         obs, rew, dones, extras = env.step(torch.zeros(3, env.num_actions))
     assert torch.isfinite(obs["policy"]).all() and torch.isfinite(rew).all()
     assert type(env.sim).__name__ == "WarpSim"
-
-
-def test_termination_term_is_minus_one_on_a_fall_only():
-    env = make_env("go2_jump", n=2)
-    env.reset_buf = torch.tensor([True, True])
-    env.time_out_buf = torch.tensor([False, True])
-    assert env._reward_termination().tolist() == [-1.0, 0.0]
-
-
-def test_exp_tracking_kernel_is_positive_and_peaks_at_zero_error():
-    env = make_env("go2_jump", n=2)
-    env.step(torch.zeros(2, env.num_actions))
-    lin = {k: getattr(env, f"_reward_{k}")().clone() for k in ("velocity", "foot_pos")}
-    env.cfg.rewards.tracking_kernel = "exp"
-    vel = env._reward_velocity()
-    torch.testing.assert_close(vel, torch.exp(-(lin["velocity"] / env.cfg.rewards.sigma_velocity) ** 2))
-    foot = env._reward_foot_pos()
-    assert torch.all((foot > 0) & (foot <= 1)) and torch.all((vel > 0) & (vel <= 1))
-    assert env._tracking(torch.zeros(1), 0.5).item() == 1.0
-    env.cfg.rewards.tracking_kernel = "square"
-    with pytest.raises(ValueError, match="accepted: linear, exp"):
-        env._reward_velocity()
-
-
-def test_velocity_error_scale_weighs_the_axes():
-    """rewards.velocity_error_scale scales each axis of the velocity error before its norm."""
-    env = make_env("go2_jump", n=2)
-    env.step(torch.zeros(2, env.num_actions))
-    v = env.targets.com_vel
-    err = env.com_vel - torch.stack([v[:, 0], torch.zeros_like(v[:, 0]), v[:, 1]], -1)
-    torch.testing.assert_close(env._reward_velocity(), -err.norm(dim=-1))
-    env._vel_err_scale = torch.tensor([3.0, 1.0, 1.0])
-    scaled = err * torch.tensor([3.0, 1.0, 1.0])
-    torch.testing.assert_close(env._reward_velocity(), -scaled.norm(dim=-1))
-    assert (err[:, 0].abs() > 1e-4).all() and (env._reward_velocity() < -err.norm(dim=-1)).all()
-    cfg, _ = task_registry.get_cfgs("go2_jump")
-    cfg.env.num_envs = 1
-    cfg.rewards.velocity_error_scale = (3.0, 1.0)
-    with pytest.raises(ValueError, match="expected 3 numbers"):
-        task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
-
-
-def test_body_pos_term_is_the_metrics_body_error_and_grows_when_the_body_falls_behind():
-    """rewards.weights.body_pos (not in the paper): exp(-e^2/sigma^2) of the CoM (x, z) distance from
-    the SLIP reference, the body-position error sim2sim reports; on only when configured."""
-    env = make_env("x02_jump", n=2)
-    assert "body_pos" not in env.episode_sums
-    env.step(torch.zeros(2, env.num_actions))
-    com = torch.stack([env.com_pos[:, 0], env.com_pos[:, 2]], -1)
-    err = com - env.targets.com_pos - env.slip_offset
-    torch.testing.assert_close(env._reward_body_pos(), torch.exp(-(err.norm(dim=-1) / 0.3) ** 2))
-    r0 = env._reward_body_pos().clone()
-    assert torch.all(r0 > 0.9)
-    q = env.sim.qpos.clone()
-    q[:, 0] -= 0.3                       # the whole robot 0.3 m behind the reference
-    env.sim.reset(None, q, env.sim.qvel.clone())
-    env._update_state()
-    assert torch.all(env._reward_body_pos() < r0 - 0.5)
-    cfg, _ = task_registry.get_cfgs("x02_jump")
-    cfg.env.num_envs = 1
-    override(cfg, "rewards.weights.body_pos=[0.5,2]")
-    env = task_registry.get_env_class("x02_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
-    assert env.reward_weights["body_pos"] == 0.5 and cfg.rewards.weights["body_pos"] == [0.5, 2]
-    env.common_step_counter = env.cfg.rewards.late_stage_iteration * env.num_steps_per_env
-    env._set_stage()
-    assert env.reward_weights["body_pos"] == 2.0
-    # the override copied the task's weights: the class default and the other tasks keep theirs
-    assert "body_pos" not in task_registry.get_cfgs("x02_jump")[0].rewards.weights
-    assert "body_pos" not in task_registry.get_cfgs("go2_jump")[0].rewards.weights
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -463,12 +423,12 @@ def test_captured_step_matches_eager_step_on_the_gpu(task):
         # worlds where the eager envs part, or (as rarely) the captured one parts from both
         parted += int((~eager_agree).sum() + (eager_agree & ~(match[0] & match[1])).sum())
         resets += int(dg.sum())
-        clean = obs_decl.build(envs[2]._obs_values(), envs[2].num_actions)
+        clean = clean_obs(envs[2])
         noise.append(og["policy"] - clean)
         if kept:   # rsl_rl keeps the observation it acted on across the next step: not overwritten
             assert torch.equal(kept[0], kept[1])
         kept = (og["policy"], og["policy"].clone())
-    assert envs[2]._graph is not None and not envs[2]._graph_failed
+    assert envs[2]._captured.graph is not None and not envs[2]._captured.failed
     assert resets >= 5 and parted <= 64 * 120 // 50   # the eager envs themselves part rarely
     assert not torch.allclose(noise[-1], noise[-2])
 
@@ -476,19 +436,18 @@ def test_captured_step_matches_eager_step_on_the_gpu(task):
 def cached_constants_changed():
     """asarray's cached constants whose values are no longer those they were made from."""
     changed = []
-    for (raw, dtype, shape, _, _), t in xp._CONSTANTS.items():
+    for (raw, dtype, shape, _, _), t in arrays._CONSTANTS.items():
         made = torch.as_tensor(np.frombuffer(raw, dtype=np.dtype(dtype)).reshape(shape).copy()).to(t)
         if not torch.equal(made, t):
             changed.append((shape, made.ravel()[:4].tolist(), t.ravel()[:4].tolist()))
     return changed
 
 
-@pytest.mark.parametrize("task,over", [("go2_jump", {}), ("x02_jump", {"attitude_servo": {"ankle_pitch": [2.0, 0.05]}}),
-                                       ("go2_box_jump", {"force_feedforward": 1.0}), ("go2_jump", {"feedforward": "oscillator"})])
+@pytest.mark.parametrize("task,over", [("go2_jump", {}), ("x02_jump", {}), ("go2_box_jump", {}),
+                                       ("go2_jump", {"feedforward": "oscillator"})])
 def test_env_never_writes_into_a_shared_constant(task, over):
     """asarray caches small constants and hands every caller the same tensor: an in-place write into
-    one would change every other env and feedforward of the process (a 1/kp written in place once
-    did). 64 worlds (as many elements as a cached per-world array may have), DR on, resets, the box
+    one would change every other env and feedforward of the process. 64 worlds (as many elements as a cached per-world array may have), DR on, resets, the box
     curriculum; and the CUDA graph capture's copy-back only ever writes into private copies."""
     env = make_env(task, 64, dr=True, **over)
     env.episode_length_buf = torch.arange(64) * 16   # time-outs all along the run
@@ -497,12 +456,12 @@ def test_env_never_writes_into_a_shared_constant(task, over):
         env.step(torch.rand(64, env.num_actions, generator=gen) * 2 - 1)
     assert not cached_constants_changed()
     owners = env._captured_owners()
-    shared = [(o, k) for o in owners for k, v in vars(o).items() if isinstance(v, torch.Tensor) and xp.Arrays.is_cached(v)]
+    shared = [(o, k) for o in owners for k, v in vars(o).items() if isinstance(v, torch.Tensor) and arrays.Arrays.is_cached(v)]
     assert shared   # the FSM's parameters, the IK's nominal pose, ...
     before = {(id(o), k): getattr(o, k).clone() for o, k in shared}
     env.ff.aliased = env.ff.nominal   # two attributes, one constant: one private copy for both
     slots = tensor_slots(owners)
-    assert not any(xp.Arrays.is_cached(t) for _, _, t in slots)
+    assert not any(arrays.Arrays.is_cached(t) for _, _, t in slots)
     assert all(torch.equal(getattr(o, k), before[(id(o), k)]) for o, k in shared)
     assert env.ff.aliased is env.ff.nominal
     for _, _, t in slots:   # what the copy-back does to state the step replaced
@@ -510,96 +469,3 @@ def test_env_never_writes_into_a_shared_constant(task, over):
             t.add_(1.0)
     assert not cached_constants_changed()
     env.step(torch.zeros(64, env.num_actions))
-
-
-def test_rotation_vector_and_hold_torque_match_mujoco():
-    """The attitude hold's rotation vector is MuJoCo's (mju_quat2Vel) on numpy and torch, and its
-    torque turns a tilted, still trunk back toward level about the tilt's own axis."""
-    import mujoco
-
-    from legged_srl.sim.assist import attitude_hold_torque, quat_to_rotvec
-
-    rng = np.random.default_rng(0)
-    for q in rng.normal(size=(20, 4)):
-        q /= np.linalg.norm(q)
-        ref = np.zeros(3)
-        mujoco.mju_quat2Vel(ref, q, 1.0)
-        assert np.allclose(quat_to_rotvec(q), ref, atol=1e-9)
-        assert np.allclose(quat_to_rotvec(torch.tensor(q)).numpy(), ref, atol=1e-9)
-    pitched = np.array([math.cos(0.1), 0.0, math.sin(0.1), 0.0])   # 0.2 rad nose down
-    tau = attitude_hold_torque(pitched, np.zeros(3), np.array([1.0, 2.0, 3.0]), 10.0)
-    assert tau[1] == pytest.approx(-2.0 * 100 * 0.2) and abs(tau[0]) < 1e-9
-
-
-def logged_per_rollout(env, key, steps, each_step=None):
-    """Step ``env`` with zero actions; the value of log ``key`` at the end of every rollout
-    (``each_step()`` runs after every step)."""
-    seen = []
-    with torch.inference_mode():
-        for _ in range(steps):
-            _, _, _, extras = env.step(torch.zeros(env.num_envs, env.num_actions))
-            if "log" in extras:
-                seen.append(extras["log"][key])
-            if each_step is not None:
-                each_step()
-    return seen
-
-
-def test_domain_rand_ramp_rises_over_iterations_and_is_logged():
-    """domain_rand.ramp_iterations / ramp_start: the DR's strength rises linearly to 1, is written into
-    the randomizer before each step and logged per rollout; the first episodes start from the nominal
-    model at ramp_start 0; bad values are refused by name."""
-    cfg, _ = task_registry.get_cfgs("go2_jump")
-    cfg.env.num_envs = 4
-    cfg.domain_rand.ramp_iterations, cfg.domain_rand.ramp_start = 4, 0.0
-    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
-    assert float(env.dr.motor_strength.sub(1).abs().max()) == 0.0 and float(env.dr.mass_delta.abs().max()) == 0.0
-    cfg.domain_rand.ramp_start = 0.2
-    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
-    env.num_steps_per_env = 2
-
-    def written():
-        assert float(env.dr.strength) == pytest.approx(env._dr_strength_now)
-    seen = logged_per_rollout(env, "/domain_rand/strength", 12, each_step=written)
-    assert seen == pytest.approx([0.2, 0.4, 0.6, 0.8, 1.0, 1.0])
-    for key, bad in (("ramp_iterations", -1), ("ramp_start", 1.5)):
-        cfg, _ = task_registry.get_cfgs("go2_jump")
-        cfg.env.num_envs = 2
-        setattr(cfg.domain_rand, key, bad)
-        with pytest.raises(ValueError, match=f"domain_rand.{key}"):
-            task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
-
-
-@pytest.mark.parametrize("backend", ["mujoco", "warp"])
-def test_assist_holds_the_trunk_level_and_fades(backend):
-    """assist.attitude_w: the SLIP feedforward alone (k_b 0) pitches the X02 past 15 deg in its
-    first jump; held at 20 rad/s it stays within 3 deg and its CoM ends >= 0.1 m further forward
-    (scripts/feedforward_check.py --hold_attitude's numbers). The hold fades linearly over
-    assist.decay_iterations and is logged; 0 leaves the step untouched."""
-    runs = {}
-    for w in (0.0, 20.0):
-        cfg, _ = task_registry.get_cfgs("x02_jump")
-        cfg.env.num_envs = 2
-        cfg.domain_rand.enabled = False
-        cfg.init_state.joint_noise = 0.0
-        cfg.control.k_b_deg = {"": 0.0}
-        cfg.assist.attitude_w, cfg.assist.decay_iterations = w, 0
-        env = task_registry.get_env_class("x02_jump")(cfg, sim_backend=backend, sim_device="cpu")
-        pitch = 0.0
-        with torch.inference_mode():
-            for _ in range(110):
-                env.step(torch.zeros(2, env.num_actions))
-                pitch = max(pitch, float(env.pitch.abs().max()))
-        runs[w] = (math.degrees(pitch), float(env.com_pos[:, 0].mean()))
-    assert runs[0.0][0] > 15 and runs[20.0][0] < 3, runs
-    assert runs[20.0][1] > runs[0.0][1] + 0.1, runs
-    cfg, _ = task_registry.get_cfgs("x02_jump")
-    cfg.env.num_envs = 2
-    cfg.assist.attitude_w, cfg.assist.decay_iterations = 10.0, 4
-    env = task_registry.get_env_class("x02_jump")(cfg, sim_backend=backend, sim_device="cpu")
-    env.num_steps_per_env = 2
-    seen = logged_per_rollout(env, "/assist/attitude_w", 10)
-    assert seen == pytest.approx([10.0, 7.5, 5.0, 2.5, 0.0])   # each rollout logs its own iteration's
-    cfg.assist.attitude_w = -1.0
-    with pytest.raises(ValueError, match="assist.attitude_w"):
-        task_registry.get_env_class("x02_jump")(cfg, sim_backend=backend, sim_device="cpu")

@@ -6,6 +6,7 @@ import pytest
 import torch
 
 from legged_srl.sim import default_qpos, load_model
+from legged_srl.sim.base import all_worlds
 from legged_srl.sim.domain_rand import DomainRandomizer, restitution_to_dampratio
 from legged_srl.sim.model import joint_qpos_adr
 from legged_srl.sim.mujoco_sim import MujocoSim
@@ -17,7 +18,7 @@ DEC = 2  # 0.005 s x 2 = 100 Hz control
 def start(cfg, sim):
     m = sim.model
     q0 = torch.tensor(default_qpos(m, cfg), dtype=torch.float32).repeat(sim.num_envs, 1)
-    sim.reset(None, q0, torch.zeros(sim.num_envs, m.nv))
+    sim.reset(all_worlds(sim.num_envs), q0, torch.zeros(sim.num_envs, m.nv))
     qadr, _ = joint_qpos_adr(m)
     return q0, qadr
 
@@ -56,7 +57,7 @@ def test_subset_reset_leaves_others(robot_cfg, backend):
         sim.step()
     before = sim.qpos.clone(), sim.qvel.clone(), sim.sensordata.clone()
     ids = torch.tensor([1, 3])
-    sim.reset(ids, q0[ids], torch.zeros(2, m.nv))
+    sim.reset(torch.tensor([False, True, False, True]), q0, torch.zeros(4, m.nv))
     keep = torch.tensor([0, 2])
     assert torch.equal(sim.qpos[keep], before[0][keep])
     assert torch.equal(sim.qvel[keep], before[1][keep])
@@ -79,7 +80,7 @@ def test_dr_samples_in_table_ranges(robot_cfg):
     m = load_model(robot_cfg)
     sim = MujocoSim(m, 64, DEC)
     dr = make_dr(robot_cfg, sim)
-    dr.sample(torch.arange(64))
+    dr.sample(all_worlds(64))
     c = robot_cfg.domain_rand
     for name, rng in [("mass_delta", c.base_mass_delta_kg), ("com_offset", c.com_offset_m), ("friction", c.friction),
                       ("restitution", c.restitution), ("motor_strength", c.motor_strength),
@@ -95,32 +96,6 @@ def test_dr_samples_in_table_ranges(robot_cfg):
     assert [mm.geom_friction[0, 0] for mm in sim.models] == pytest.approx(dr.friction.tolist())
 
 
-def test_dr_strength_moves_every_draw_toward_the_nominal_model(robot_cfg):
-    """DomainRandomizer.strength (the training ramp): at 0.5 every range is halved around its nominal
-    value (1 for scales and friction, 0 for offsets and restitution); at 0 the model is the nominal one,
-    contact damping included (restitution 0: MuJoCo's critically damped default)."""
-    m = load_model(robot_cfg)
-    sim = MujocoSim(m, 64, DEC)
-    dr = make_dr(robot_cfg, sim)
-    c = robot_cfg.domain_rand
-    dr.strength = torch.tensor(0.5)
-    dr.sample(torch.arange(64))
-    for name, rng, nom in [("mass_delta", c.base_mass_delta_kg, 0.0), ("friction", c.friction, 1.0),
-                           ("restitution", c.restitution, 0.0), ("motor_strength", c.motor_strength, 1.0),
-                           ("kd_scale", c.kd_scale, 1.0)]:
-        v = getattr(dr, name)
-        lo, hi = nom + 0.5 * (rng[0] - nom), nom + 0.5 * (rng[1] - nom)
-        assert v.min() >= lo - 1e-6 and v.max() <= hi + 1e-6, name
-        assert v.max() - v.min() > 0.5 * (hi - lo), f"{name} does not span its halved range"
-    dr.strength.fill_(0.0)
-    dr.sample(torch.arange(64))
-    for name in ("body_mass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
-                 "actuator_biasprm", "actuator_forcerange"):
-        np.testing.assert_allclose(np.stack([getattr(mm, name) for mm in sim.models]),
-                                   np.broadcast_to(getattr(m, name), (64,) + getattr(m, name).shape),
-                                   rtol=1e-6, atol=1e-9, err_msg=name)
-
-
 def test_dr_same_on_both_backends(robot_cfg):
     """The same draw lands in the same model fields on both backends."""
     import warp as wp
@@ -128,7 +103,7 @@ def test_dr_same_on_both_backends(robot_cfg):
     m = load_model(robot_cfg)
     a, b = MujocoSim(m, 8, DEC), WarpSim(m, 8, DEC, device="cpu")
     for s in (a, b):
-        make_dr(robot_cfg, s, seed=5).sample(torch.arange(8))
+        make_dr(robot_cfg, s, seed=5).sample(all_worlds(8))
     for name in ("body_mass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
                  "actuator_biasprm", "actuator_forcerange"):
         cpu = np.stack([getattr(mm, name) for mm in a.models])
@@ -150,7 +125,7 @@ def test_heavier_base_sinks_more(robot_cfg):
     sim = MujocoSim(m, 2, DEC)
     dr = make_dr(robot_cfg, sim)
     dr.mass_delta[:] = torch.tensor([-3.0, 3.0])
-    dr._write(torch.arange(2))
+    dr._write(all_worlds(2))
     stand(robot_cfg, sim, 1.0)
     assert sim.qpos[1, 2] < sim.qpos[0, 2] - 0.002
 
@@ -163,7 +138,7 @@ def test_com_offset_moves_the_robot_on_both_backends(robot_cfg):
     for sim in (MujocoSim(m, 2, DEC), WarpSim(m, 2, DEC, device="cpu")):
         dr = make_dr(robot_cfg, sim)
         dr.com_offset[:] = torch.tensor([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]])
-        dr._write(torch.ones(2, dtype=torch.bool))
+        dr._write(all_worlds(2))
         stand(robot_cfg, sim, 0.5)
         out.append(sim.qpos[:, :7].clone())
     native, warp = out
@@ -177,13 +152,13 @@ def test_higher_friction_slides_less(robot_cfg):
     sim = MujocoSim(m, 2, DEC)
     dr = make_dr(robot_cfg, sim)
     dr.friction[:] = torch.tensor([0.15, 1.5])   # beyond the table on the low side to make sliding obvious
-    dr._write(torch.arange(2))
+    dr._write(all_worlds(2))
     q0 = stand(robot_cfg, sim, 0.3)
     feet = lambda: torch.stack([sim.sensor(f"{s}_pos") for s in robot_cfg.asset.foot_sites], 1)  # noqa: E731
     f0 = feet().clone()
     qvel = sim.qvel.clone()
     qvel[:, 1] = 1.0
-    sim.set_qvel(torch.arange(2), qvel)
+    sim.set_qvel(all_worlds(2), qvel)
     for _ in range(20):
         sim.set_ctrl(q0[:, joint_qpos_adr(m)[0]])
         sim.step()
@@ -202,7 +177,7 @@ def test_pushes_and_gravity_impulses(robot_cfg):
     m = load_model(robot_cfg)
     sim = MujocoSim(m, 2, DEC)
     dr = make_dr(robot_cfg, sim)
-    dr.sample(torch.arange(2))
+    dr.sample(all_worlds(2))
     start(robot_cfg, sim)
     v0 = sim.qvel.clone()
     dr.step(torch.tensor([400, 1]))             # 4 s: env 0 is pushed

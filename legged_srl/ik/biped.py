@@ -5,7 +5,7 @@ the sagittal plane through its hip. The ankle keeps the sole parallel to the tru
 (dc3 = dc1 + dc2 in the paper; here ankle = -(hip + knee)), which makes the foot site a fixed
 offset below the ankle axis in the base frame.
 """
-from ..utils.xp import Arrays, namespace
+from ..math import Arrays, namespace
 from .planar import planar_fk, planar_ik
 
 

@@ -12,7 +12,7 @@ Paper -> ours. With d the hip-foot distance:
 """
 import math
 
-from ..utils.xp import namespace
+from ..math import namespace
 
 
 def check_reachable(d, l1, l2, name, clamp):

@@ -5,7 +5,7 @@ offset: the thigh joint sits ``thigh_offset`` to the side of the abduction axis,
 plane the leg's sagittal length is sqrt(y^2 + z^2 - offset^2). The knee bends backward
 (calf angle negative), as on the Go2.
 """
-from ..utils.xp import Arrays, namespace
+from ..math import Arrays, namespace
 from .planar import planar_fk, planar_ik
 
 

@@ -34,7 +34,8 @@ class Sim:
             s = model.sensor(i)
             self._sensor_slices[s.name] = slice(int(model.sensor_adr[i]), int(model.sensor_adr[i] + model.sensor_dim[i]))
 
-    # --- to implement -------------------------------------------------------------------------
+    # --- to implement: every write takes full (N, ...) values and an (N,) bool mask of the worlds it
+    # applies to; on the GPU the mask is never read on the host (no sync, capturable) ---------------
     @property
     def qpos(self) -> torch.Tensor: raise NotImplementedError
     @property
@@ -43,33 +44,11 @@ class Sim:
     def sensordata(self) -> torch.Tensor: raise NotImplementedError
     def set_ctrl(self, ctrl: torch.Tensor): raise NotImplementedError
     def step(self): raise NotImplementedError
-    def reset(self, env_ids: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor): raise NotImplementedError
-    def set_qvel(self, env_ids: torch.Tensor, qvel: torch.Tensor): raise NotImplementedError
-    def write_field(self, name: str, env_ids: torch.Tensor, values: torch.Tensor): raise NotImplementedError
-    def set_body_torque(self, body: int, torque: torch.Tensor):
-        """(N, 3) world-frame torque applied from outside to body ``body`` (id) in every physics step
-        from now on (MuJoCo's xfrc_applied), until set again."""
-        raise NotImplementedError
+    def reset(self, mask: torch.Tensor, qpos: torch.Tensor, qvel: torch.Tensor): raise NotImplementedError
+    def set_qvel(self, mask: torch.Tensor, qvel: torch.Tensor): raise NotImplementedError
+    def write_field(self, name: str, mask: torch.Tensor, values: torch.Tensor): raise NotImplementedError
 
-    # --- masked variants: full (N, ...) values, applied where the (N,) bool mask is set ----------
-    # The training step uses these; on the GPU they never read the mask on the host (WarpSim
-    # overrides them with device-side selects). Here: index conversion, free on the CPU.
-    def reset_masked(self, mask, qpos, qvel):
-        idx = as_index(mask, self.num_envs, self.device)
-        if len(idx):
-            self.reset(idx, qpos[idx], qvel[idx])
-
-    def set_qvel_masked(self, mask, qvel):
-        idx = as_index(mask, self.num_envs, self.device)
-        if len(idx):
-            self.set_qvel(idx, qvel[idx])
-
-    def write_field_masked(self, name, mask, values):
-        idx = as_index(mask, self.num_envs, self.device)
-        if len(idx):
-            self.write_field(name, idx, values[idx])
-
-    def move_static_geom_masked(self, geom, mask, pos):
+    def move_static_geom(self, geom, mask, pos):
         """Put world-body geom `geom` (id) at world position pos (N, 3) in the masked worlds, from
         the next step or reset on (the box-height curriculum lowers the box into the floor)."""
         raise NotImplementedError
@@ -91,11 +70,7 @@ class Sim:
         return None
 
 
-def as_index(env_ids, n, device):
-    """env_ids (None, indices or a bool mask) -> a long index tensor."""
-    if env_ids is None:
-        return torch.arange(n, device=device)
-    env_ids = torch.as_tensor(env_ids, device=device)
-    if env_ids.dtype == torch.bool:
-        return env_ids.nonzero(as_tuple=False).flatten()
-    return env_ids.long()
+
+def all_worlds(n, device="cpu"):
+    """The (n,) mask of every world."""
+    return torch.ones(n, dtype=torch.bool, device=device)

@@ -18,17 +18,11 @@ front by the backends), so nothing is rebuilt:
                    magnitude U[0, push_vel_xy] and angular velocity of magnitude U[0, push_ang_vel]
   gravity          every ``gravity_interval_s``, for ``gravity_duration_s``: gravity = g0 + d with
                    d ~ U[-gravity_delta, gravity_delta]^3 m/s^2 ("[-0.5, 0.5] x default m/s^2")
-
-``strength`` (None by default: the full ranges; a training curriculum sets a device scalar, see the
-env's ``domain_rand.ramp_iterations``) moves every draw toward the nominal value: x = x0 + strength (u - x0)
-with x0 = 1 for the scales and friction, 0 for the offsets, mass, CoM and restitution (e -> 0: the
-model's own contact damping); pushes and gravity changes are multiplied by it.
 """
 import math
 
 import torch
 
-from ..utils.xp import Arrays
 from .base import GRAVITY_FIELD
 
 
@@ -49,7 +43,6 @@ class DomainRandomizer:
         self.base = int(base_body)
         self.dt = float(control_dt)
         self.gen = torch.Generator(device=self.dev).manual_seed(int(seed))
-        self.arr = Arrays("torch", self.dev)
         self.nom = {name: sim.nominal(name) for name in
                     ("body_mass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
                      "actuator_biasprm", "actuator_forcerange", GRAVITY_FIELD)}
@@ -60,39 +53,31 @@ class DomainRandomizer:
         self.motor_strength, self.motor_offset = o(self.n, self.nu), z(self.n, self.nu)
         self.kp_scale, self.kd_scale = o(self.n, self.nu), o(self.n, self.nu)
         self.gravity_delta = z(self.n, 3)
-        self.pushes = torch.zeros((), dtype=torch.long, device=self.dev)  # pushes applied so far
-        self.strength = None   # or a device scalar: 0 the nominal model, 1 the configured ranges
 
     def _u(self, lo_hi, *shape):
         lo, hi = (float(v) for v in lo_hi)
         return lo + (hi - lo) * torch.rand(*shape, generator=self.gen, device=self.dev)
 
-    def _draw(self, lo_hi, nominal, *shape):
-        """U[lo_hi] moved toward ``nominal`` by ``strength`` (a device tensor: capturable)."""
-        u = self._u(lo_hi, *shape)
-        return u if self.strength is None else nominal + self.strength * (u - nominal)
-
     @property
     def enabled(self):
         return bool(self.cfg.enabled)
 
-    def sample(self, env_ids):
-        """Draw new parameters for env_ids (indices or an (N,) bool mask) and write them into the model.
+    def sample(self, m):
+        """Draw new parameters for the worlds of the (N,) bool mask m and write them into the model.
 
         Masked throughout: values are drawn for every env and kept where the mask is set, so a
         training step never reads the mask on the host (no sync; CUDA-graph capturable)."""
-        m = self.arr.mask(self.n, env_ids)
         c, n, nu = self.cfg, self.n, self.nu
         keep = lambda new, old: torch.where(m.view((n,) + (1,) * (old.dim() - 1)), new, old)  # noqa: E731
         if self.enabled:
-            self.mass_delta.copy_(keep(self._draw(c.base_mass_delta_kg, 0.0, n), self.mass_delta))
-            self.com_offset.copy_(keep(self._draw(c.com_offset_m, 0.0, n, 3), self.com_offset))
-            self.friction.copy_(keep(self._draw(c.friction, 1.0, n), self.friction))
-            self.restitution.copy_(keep(self._draw(c.restitution, 0.0, n), self.restitution))
-            self.motor_strength.copy_(keep(self._draw(c.motor_strength, 1.0, n, nu), self.motor_strength))
-            self.motor_offset.copy_(keep(self._draw(c.motor_offset_rad, 0.0, n, nu), self.motor_offset))
-            self.kp_scale.copy_(keep(self._draw(c.kp_scale, 1.0, n, nu), self.kp_scale))
-            self.kd_scale.copy_(keep(self._draw(c.kd_scale, 1.0, n, nu), self.kd_scale))
+            self.mass_delta.copy_(keep(self._u(c.base_mass_delta_kg, n), self.mass_delta))
+            self.com_offset.copy_(keep(self._u(c.com_offset_m, n, 3), self.com_offset))
+            self.friction.copy_(keep(self._u(c.friction, n), self.friction))
+            self.restitution.copy_(keep(self._u(c.restitution, n), self.restitution))
+            self.motor_strength.copy_(keep(self._u(c.motor_strength, n, nu), self.motor_strength))
+            self.motor_offset.copy_(keep(self._u(c.motor_offset_rad, n, nu), self.motor_offset))
+            self.kp_scale.copy_(keep(self._u(c.kp_scale, n, nu), self.kp_scale))
+            self.kd_scale.copy_(keep(self._u(c.kd_scale, n, nu), self.kd_scale))
         self.gravity_delta.copy_(keep(torch.zeros_like(self.gravity_delta), self.gravity_delta))
         self._write(m)
 
@@ -101,17 +86,17 @@ class DomainRandomizer:
         n, nom, s = self.n, self.nom, self.sim
         mass = nom["body_mass"].repeat(n, 1)
         mass[:, self.base] += self.mass_delta
-        s.write_field_masked("body_mass", m, mass)
+        s.write_field("body_mass", m, mass)
         ipos = nom["body_ipos"].repeat(n, 1, 1)
         ipos[:, self.base] += self.com_offset
-        s.write_field_masked("body_ipos", m, ipos)
+        s.write_field("body_ipos", m, ipos)
         fr = nom["geom_friction"].repeat(n, 1, 1)
         fr[:, :, 0] = self.friction[:, None]
-        s.write_field_masked("geom_friction", m, fr)
+        s.write_field("geom_friction", m, fr)
         sr = nom["geom_solref"].repeat(n, 1, 1)
         if self.enabled:
             sr[:, :, 1] = restitution_to_dampratio(self.restitution, float(self.cfg.min_dampratio))[:, None]
-        s.write_field_masked("geom_solref", m, sr)
+        s.write_field("geom_solref", m, sr)
         ms, kps, kds, off = self.motor_strength, self.kp_scale, self.kd_scale, self.motor_offset
         kp = nom["actuator_gainprm"][:, 0] * kps * ms
         kd = -nom["actuator_biasprm"][:, 2] * kds * ms
@@ -119,10 +104,10 @@ class DomainRandomizer:
         bias = nom["actuator_biasprm"].repeat(n, 1, 1)
         gain[:, :, 0] = kp
         bias[:, :, 0], bias[:, :, 1], bias[:, :, 2] = kp * off, -kp, -kd
-        s.write_field_masked("actuator_gainprm", m, gain)
-        s.write_field_masked("actuator_biasprm", m, bias)
-        s.write_field_masked("actuator_forcerange", m, nom["actuator_forcerange"] * ms[:, :, None])
-        s.write_field_masked(GRAVITY_FIELD, m, nom[GRAVITY_FIELD] + self.gravity_delta)
+        s.write_field("actuator_gainprm", m, gain)
+        s.write_field("actuator_biasprm", m, bias)
+        s.write_field("actuator_forcerange", m, nom["actuator_forcerange"] * ms[:, :, None])
+        s.write_field(GRAVITY_FIELD, m, nom[GRAVITY_FIELD] + self.gravity_delta)
 
     def step(self, episode_step):
         """Pushes and gravity impulses due at this control step (per-env episode step counters).
@@ -141,18 +126,17 @@ class DomainRandomizer:
         if self.dev.type == "cpu" and not bool((due | change).any()):
             return   # the CPU may look (no device to sync with): nothing due, nothing to draw
         ang = self._u((0, 2 * math.pi), n)
-        v = self._draw((0, c.push_vel_xy), 0.0, n)
+        v = self._u((0, c.push_vel_xy), n)
         axis = torch.nn.functional.normalize(torch.randn(n, 3, generator=self.gen, device=self.dev), dim=-1)
-        w = self._draw((0, c.push_ang_vel), 0.0, n)[:, None] * axis
+        w = self._u((0, c.push_ang_vel), n)[:, None] * axis
         kick = torch.cat([(v * torch.cos(ang))[:, None], (v * torch.sin(ang))[:, None],
                           torch.zeros(n, 1, device=self.dev), w], -1)
         qvel = self.sim.qvel.clone()
         qvel[:, 0:6] += kick.to(qvel.dtype)
-        self.sim.set_qvel_masked(due, qvel)
-        self.pushes += due.sum()
-        delta = self._draw((-c.gravity_delta, c.gravity_delta), 0.0, n, 3) * start[:, None]
+        self.sim.set_qvel(due, qvel)
+        delta = self._u((-c.gravity_delta, c.gravity_delta), n, 3) * start[:, None]
         self.gravity_delta.copy_(torch.where(change[:, None], delta, self.gravity_delta))
-        self.sim.write_field_masked(GRAVITY_FIELD, change, self.nom[GRAVITY_FIELD] + self.gravity_delta)
+        self.sim.write_field(GRAVITY_FIELD, change, self.nom[GRAVITY_FIELD] + self.gravity_delta)
 
     def privileged(self):
         """(N, 9 + 4 nu) DR parameters for the critic, roughly unit scale."""

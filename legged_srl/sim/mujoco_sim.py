@@ -10,7 +10,7 @@ import numpy as np
 import torch
 from mujoco import rollout
 
-from .base import GRAVITY_FIELD, Sim, as_index
+from .base import GRAVITY_FIELD, Sim
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
 CONTROL_SPEC = int(mujoco.mjtState.mjSTATE_CTRL)
@@ -29,7 +29,6 @@ class MujocoSim(Sim):
         self.nstate = mujoco.mj_stateSize(model, STATE_SPEC)
         self._state = np.zeros((n, self.nstate))
         self._ctrl = np.zeros((n, self.decimation, model.nu))
-        self._control_spec = CONTROL_SPEC
         self._out_state = np.zeros((n, self.decimation, self.nstate))
         self._out_sens = np.zeros((n, self.decimation, model.nsensordata))
         # state layout: time, qpos, qvel, act, ... (mjSTATE_FULLPHYSICS)
@@ -66,16 +65,8 @@ class MujocoSim(Sim):
     def set_ctrl(self, ctrl):
         self._ctrl[:, :, :self.model.nu] = ctrl.detach().cpu().double().numpy()[:, None, :]
 
-    def set_body_torque(self, body, torque):
-        # the rollout's control then also carries xfrc_applied (6 per body) after the ctrl
-        if self._control_spec == CONTROL_SPEC:
-            self._control_spec = CONTROL_SPEC | int(mujoco.mjtState.mjSTATE_XFRC_APPLIED)
-            self._ctrl = np.concatenate([self._ctrl, np.zeros(self._ctrl.shape[:2] + (6 * self.model.nbody,))], -1)
-        col = self.model.nu + 6 * int(body) + 3
-        self._ctrl[:, :, col:col + 3] = torque.detach().cpu().double().numpy()[:, None, :]
-
     def step(self):
-        self._rollout.rollout(self.models, self.datas, self._state, self._ctrl, control_spec=self._control_spec,
+        self._rollout.rollout(self.models, self.datas, self._state, self._ctrl, control_spec=CONTROL_SPEC,
                               nstep=self.decimation, state=self._out_state, sensordata=self._out_sens, skip_checks=True)
         # MuJoCo resets a world whose accelerations blow up (NaN / huge): its clock restarts at 0.
         expected = self._state[:, 0] + self.decimation * self.model.opt.timestep
@@ -92,29 +83,33 @@ class MujocoSim(Sim):
             mujoco.mj_forward(self.models[i], d)
             self._sens[i] = d.sensordata
 
-    def reset(self, env_ids, qpos, qvel):
-        idx = as_index(env_ids, self.num_envs, self.device).numpy()
+    def reset(self, mask, qpos, qvel):
+        idx = _index(mask)
         self._state[idx] = 0.0
-        self._state[idx, self._qpos_sl] = qpos.detach().cpu().double().numpy()
-        self._state[idx, self._qvel_sl] = qvel.detach().cpu().double().numpy()
+        self._state[idx, self._qpos_sl] = qpos[idx].detach().cpu().double().numpy()
+        self._state[idx, self._qvel_sl] = qvel[idx].detach().cpu().double().numpy()
         self._ctrl[idx] = 0.0
         self._forward_rows(idx)
         self._sync()
 
-    def set_qvel(self, env_ids, qvel):
-        idx = as_index(env_ids, self.num_envs, self.device).numpy()
-        self._state[idx, self._qvel_sl] = qvel.detach().cpu().double().numpy()
+    def set_qvel(self, mask, qvel):
+        idx = _index(mask)
+        self._state[idx, self._qvel_sl] = qvel[idx].detach().cpu().double().numpy()
         self._sync()
 
-    def move_static_geom_masked(self, geom, mask, pos):
+    def move_static_geom(self, geom, mask, pos):
         # MuJoCo recomputes every geom's pose from geom_pos in each step's kinematics
         p = pos.detach().cpu().double().numpy()
-        for i in as_index(mask, self.num_envs, self.device).tolist():
+        for i in _index(mask):
             self.models[i].geom_pos[geom] = p[i]
 
-    def write_field(self, name, env_ids, values):
-        idx = as_index(env_ids, self.num_envs, self.device).tolist()
+    def write_field(self, name, mask, values):
         vals = values.detach().cpu().double().numpy()
-        for k, i in enumerate(idx):
+        for i in _index(mask):
             target = self.models[i].opt.gravity if name == GRAVITY_FIELD else getattr(self.models[i], name)
-            target[...] = vals[k].reshape(target.shape)
+            target[...] = vals[i].reshape(target.shape)
+
+
+def _index(mask):
+    """The world indices of an (N,) bool mask (a host array: the CPU backend may look)."""
+    return np.flatnonzero(np.asarray(mask.detach().cpu(), dtype=bool))

@@ -17,7 +17,7 @@ import warp as wp
 
 import mujoco_warp as mjw
 
-from .base import DR_FIELDS, GRAVITY_FIELD, Sim, as_index
+from .base import DR_FIELDS, GRAVITY_FIELD, Sim
 
 
 class WarpSim(Sim):
@@ -44,7 +44,6 @@ class WarpSim(Sim):
         self._qpos = wp.to_torch(self.d.qpos)
         self._qvel = wp.to_torch(self.d.qvel)
         self._ctrl = wp.to_torch(self.d.ctrl)
-        self._xfrc = wp.to_torch(self.d.xfrc_applied)   # (N, nbody, 6): force, torque (world frame)
         self._sens = wp.to_torch(self.d.sensordata)
         self._geom_xpos = wp.to_torch(self.d.geom_xpos)
         self._nacon = wp.to_torch(self.d.nacon)
@@ -73,9 +72,6 @@ class WarpSim(Sim):
 
     def set_ctrl(self, ctrl):
         self._ctrl.copy_(ctrl)
-
-    def set_body_torque(self, body, torque):
-        self._xfrc[:, int(body), 3:6].copy_(torque)
 
     # --- stepping -----------------------------------------------------------------------------
     def _physics(self):
@@ -135,16 +131,7 @@ class WarpSim(Sim):
         return None
 
     # --- resets and writes --------------------------------------------------------------------
-    def reset(self, env_ids, qpos, qvel):
-        idx = as_index(env_ids, self.num_envs, self.device)
-        mask = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
-        mask[idx] = True
-        full_q, full_v = self._qpos.clone(), self._qvel.clone()
-        full_q[idx] = qpos.to(full_q.dtype)
-        full_v[idx] = qvel.to(full_v.dtype)
-        self.reset_masked(mask, full_q, full_v)
-
-    def reset_masked(self, mask, qpos, qvel):
+    def reset(self, mask, qpos, qvel):
         """Reset the masked worlds to (qpos, qvel) rows without reading the mask on the host. Every
         world is forwarded; the others keep their sensor values, so they go on as if untouched."""
         self._reset_mask.copy_(mask)
@@ -157,34 +144,23 @@ class WarpSim(Sim):
         self.forward()
         self._sens.copy_(torch.where(m, self._sens, sens))
 
-    def set_qvel_masked(self, mask, qvel):
+    def set_qvel(self, mask, qvel):
         self._qvel.copy_(torch.where(mask[:, None], qvel.to(self._qvel.dtype), self._qvel))
 
-    def write_field_masked(self, name, mask, values):
+    def write_field(self, name, mask, values):
         t = self._field(name)
         if t.shape[0] != self.num_envs:
             raise ValueError(f"model field {name} is not allocated per world; add it to batch_fields")
         values = values.to(t.dtype).reshape(t.shape)
         t.copy_(torch.where(mask.view((-1,) + (1,) * (t.dim() - 1)), values, t))
 
-    def move_static_geom_masked(self, geom, mask, pos):
+    def move_static_geom(self, geom, mask, pos):
         # MuJoCo Warp computes a world-body geom's pose once (make_data) and never again, so the
         # per-world position is written into the data itself; a device-side select, capturable
         xpos = self._geom_xpos[:, geom]
         xpos.copy_(torch.where(mask[:, None], pos.to(xpos.dtype), xpos))
 
-    def set_qvel(self, env_ids, qvel):
-        idx = as_index(env_ids, self.num_envs, self.device)
-        self._qvel[idx] = qvel.to(self._qvel.dtype)
-
     def _field(self, name):
         if name == GRAVITY_FIELD:
             return wp.to_torch(self._gravity)
         return wp.to_torch(getattr(self.m, name))
-
-    def write_field(self, name, env_ids, values):
-        idx = as_index(env_ids, self.num_envs, self.device)
-        t = self._field(name)
-        if t.shape[0] != self.num_envs:
-            raise ValueError(f"model field {name} is not allocated per world; add it to batch_fields")
-        t[idx] = values.to(t.dtype).reshape((len(idx),) + tuple(t.shape[1:]))

@@ -12,8 +12,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..utils.metrics import ground_height
 from .fsm import ACCEL, FLIGHT, SlipFSM
+from .terrain import landing_height
 
 
 def level_heights(terrain, levels):
@@ -55,12 +55,13 @@ def face_crossing(params, k_rows, leans, commands, heights, terrain, feet_x, con
     n, feet_x, commands = len(leans), np.asarray(feet_x, dtype=np.float64), np.asarray(commands)
     fsm = SlipFSM(params, n, backend="numpy", fixed_lean=np.asarray(leans, dtype=np.float64))
     fsm.k_env = np.asarray(k_rows, dtype=np.float64)
+    fsm.command = commands.astype(np.float64)   # each level's own (resampled only after a whole jump)
     heights, face = np.asarray(heights, dtype=np.float64), float(terrain.box_front_x)
     clearance = np.full((n, len(feet_x)), np.inf)
     touchdown = np.full((n, len(feet_x)), np.nan)
     for _ in range(int(horizon_s / control_dt)):
         was_flight, before = fsm.state == FLIGHT, fsm.p_f.copy()
-        fsm.landing_height = ground_height(fsm.p_f[:, 0] + commands, terrain, heights)
+        fsm.landing_height = landing_height(fsm, terrain, box_height=heights)
         fsm.step(control_dt)
         x0, x1 = before[:, :1] + feet_x, fsm.p_f[:, :1] + feet_x   # (L, legs)
         flying = (was_flight | (fsm.state == FLIGHT))[:, None]

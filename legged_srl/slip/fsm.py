@@ -33,21 +33,20 @@ same model over a grid of leans (``calibrate``), so the reference reaches its co
 construction; the grid's largest distance is the model's reach.
 
 The code uses only functions numpy and torch share, so the deploy runtime runs this same class
-with numpy (see ``legged_srl/utils/xp.py``).
+with numpy (see ``legged_srl/math/arrays.py``).
 """
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..utils.xp import Arrays
+from ..math import Arrays
 
 STATES = (-1, 0, 1, 2, 3, 4)
 INIT, CONTACT, ACCEL, FLIGHT, LANDING, RECOVERY = STATES
 PARAM_NAMES = ("mass", "gravity", "stand_height", "stiffness", "damping", "push_extension",
                "compress_min", "takeoff_extension", "landing_lead_s", "settle_pos", "settle_vel",
-               "substeps", "lean_max", "calibration_points", "min_flight_s")
-OPTIONAL_PARAMS = {"flight_tuck": 0.0}   # bundles exported before a parameter existed run without it
+               "substeps", "lean_max", "calibration_points", "min_flight_s", "flight_tuck")
 
 
 @dataclass
@@ -82,7 +81,6 @@ class SlipFSM:
         if missing:
             raise ValueError(f"slip config is missing {missing}")
         self.params = {k: get(k) for k in PARAM_NAMES}
-        self.params.update({k: get(k) if has(k) else default for k, default in OPTIONAL_PARAMS.items()})
         p = self.params
         self.k = _state_params(p["stiffness"], "stiffness")
         self.c = _state_params(p["damping"], "damping")

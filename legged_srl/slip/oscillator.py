@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from ..utils.xp import Arrays
+from ..math import Arrays
 from .fsm import SlipTargets
 
 

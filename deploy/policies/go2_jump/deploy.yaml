@@ -1,5 +1,5 @@
 # legged_srl deploy bundle: the facts inside policy.onnx's metadata, for people.
-bundle_version: 1
+bundle_version: 2
 task: go2_jump
 robot: go2
 scene: go2/scene_flat.xml
@@ -32,6 +32,7 @@ slip:
   calibration_points: 25
   compress_min: 0.04
   damping: [380.0, 30.0, 30.0, 0.0, 320.0, 380.0]
+  flight_tuck: 0.0
   gravity: 9.81
   landing_lead_s: 0.08
   lean_max: 0.04

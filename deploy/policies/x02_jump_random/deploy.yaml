@@ -1,5 +1,5 @@
 # legged_srl deploy bundle: the facts inside policy.onnx's metadata, for people.
-bundle_version: 1
+bundle_version: 2
 task: x02_jump_random
 robot: x02_lite
 scene: x02_lite/scene_flat.xml
@@ -33,6 +33,7 @@ slip:
   calibration_points: 25
   compress_min: 0.05
   damping: [650.0, 60.0, 60.0, 0.0, 600.0, 650.0]
+  flight_tuck: 0.0
   gravity: 9.81
   landing_lead_s: 0.1
   lean_max: 0.12

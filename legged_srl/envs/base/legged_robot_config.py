@@ -1,7 +1,7 @@
 """Task configuration, legged_gym style: one nested class per concern; a robot/task subclasses
 and overrides only what differs. Joint gains, torque limits and joint ranges live in the MJCF
 (position actuators), not here: the model is their one source."""
-from ...utils.config import BaseConfig
+from ...config import BaseConfig
 
 
 class LeggedRobotCfg(BaseConfig):
@@ -9,15 +9,12 @@ class LeggedRobotCfg(BaseConfig):
         num_envs = 4096
         num_actions = None              # = number of actuators of the model (checked)
         episode_length_s = 10.0         # 1000 control steps at 100 Hz (paper §3.4 termination)
-        send_timeouts = True            # time-outs are bootstrapped by PPO
-        env_spacing = 0.0               # worlds are independent in MuJoCo Warp: no spacing needed
         obs_noise_level = 1.0           # x the observation declaration's noise on the policy input (0: none)
 
     class asset:
         scene = None                    # MJCF scene under resources/robots/
         joint_names = []                # the documented actuator order (checked against the model)
         foot_sites = []
-        imu_site = "imu"
         base_body = None
 
     class init_state:
@@ -30,15 +27,6 @@ class LeggedRobotCfg(BaseConfig):
         k_b_deg = {}                    # joint-name substring -> k_b (paper Table key_parameters), degrees
         feedforward = "slip"            # slip | oscillator | none  (none: RL-only PPO baseline)
         resync_touchdown = True         # the SLIP's flight ends when the robot lands (DESIGN §3)
-        # not in the paper, off ({}): joint-name substring -> [kp, kd], added to a_ff as kp * pitch + kd *
-        # pitch rate in the SLIP states attitude_servo_states (slip/feedforward.py: attitude_servo)
-        attitude_servo = {}
-        attitude_servo_states = [1]     # the push
-        # not in the paper, off (0): x the SLIP's ground force through each leg's Jacobian transpose, as
-        # joint torques folded into a_ff (tau / kp; slip/feedforward.py); 1 = the SLIP's force in full
-        force_feedforward = 0.0
-        force_feedforward_states = [1]  # the push: elsewhere the SLIP's force is the wrong one when it and the robot
-                                        # are out of phase (a robot landing before its SLIP is pushed back up)
 
     class commands:
         jump_distance = (0.2, 0.2)      # m per jump, U[lo, hi] sampled at each jump
@@ -84,34 +72,19 @@ class LeggedRobotCfg(BaseConfig):
         start_push_stiffness = None
         start_distance = None
 
-    class assist:
-        # a training curriculum, not in the paper: an outside torque holding the trunk level
-        # (legged_srl/sim/assist.py), fading out; the policy never observes it, play.py, evaluate.py
-        # and sim2sim run without it, and a bundle never carries it
-        attitude_w = 0.0                # rad/s, the hold's natural frequency at iteration 0 (0: off)
-        decay_iterations = 0            # linear to 0 over this many PPO iterations (0: held at attitude_w)
-
     class rewards:
         # r = r_live + w1 r_ori + w2 r_vel + w3 r_syn + w4 r_pos (paper §3.4, eq. total reward)
         k_p, k_y, k_r = 0.1, 0.5, 0.1   # orientation coefficients (paper Table key_parameters)
-        # (early, late) stage weights, paper Table key_parameters; the live reward is 1 throughout
+        # (early, late) stage weights, paper Table key_parameters; the live reward is 1 throughout;
+        # a term weighted (0, 0) is off (train.py --disable_reward NAME)
         weights = {"live": (1.0, 1.0), "orientation": (2.0, 1.0), "velocity": (0.5, 1.0),
                    "sync": (0.0, 1.0), "foot_pos": (1.0, 1.0)}
         # documented switch: the late-stage weights apply from this PPO iteration on
         late_stage_iteration = 300
-        disabled = []                   # reward terms switched off by name (ablation: ["velocity"])
         # legged_gym's convention: a negative total per step is clipped at 0. Without it the penalties
         # outweigh the live reward once episodes get long and PPO learns to fall early (seen on an H100:
         # mean episode length 875 -> 640 as the per-step total went negative).
         only_positive_rewards = True
-        # "linear": the paper's -||error|| for velocity and foot tracking. "exp": exp(-||e||^2 / sigma^2),
-        # the tracking kernel of legged_gym, positive, so following the SLIP pays more than standing.
-        tracking_kernel = "linear"
-        sigma_velocity = 0.5            # m/s, exp kernel width of the velocity term
-        # per-axis (x, y, z) scale of the CoM velocity error before its norm; 1, 1, 1: the paper's ||v - v_ref||
-        velocity_error_scale = (1.0, 1.0, 1.0)
-        sigma_foot_pos = 0.1            # m, exp kernel width of the per-foot position term
-        sigma_body_pos = 0.3            # m, exp kernel width of the body_pos term (not in the paper; not in weights)
         sync_pairs = []                 # (joint, joint, sign): r_syn compares q_a with sign * q_b
 
     class termination:
@@ -136,15 +109,9 @@ class LeggedRobotCfg(BaseConfig):
         gravity_interval_s = 7.0
         gravity_duration_s = 1.0
         gravity_delta = 0.5             # m/s^2 per axis
-        # a training curriculum, not in the paper: every draw moves toward the nominal model by a
-        # strength rising linearly from ramp_start to 1 over ramp_iterations PPO iterations
-        # (sim/domain_rand.py: DomainRandomizer.strength; 0: the full ranges from the start)
-        ramp_iterations = 0
-        ramp_start = 0.0
 
     class sim:
         dt = 0.005                      # physics step (s); decimation = control_dt / dt
-        backend = "auto"                # auto | warp | mujoco
         graph_step = True               # GPU (MuJoCo Warp): capture the whole env step in one CUDA graph
         # MuJoCo Warp's contact and constraint buffers per world (None: sized from the model,
         # legged_srl/sim/warp_sim.py); an overflow is reported in the log (/sim/overflow)
@@ -154,7 +121,6 @@ class LeggedRobotCfg(BaseConfig):
 
 class LeggedRobotCfgPPO(BaseConfig):
     seed = 1
-    runner_class_name = "OnPolicyRunner"
 
     class policy:
         actor_hidden_dims = [512, 256, 128]
@@ -182,6 +148,3 @@ class LeggedRobotCfgPPO(BaseConfig):
         max_iterations = 1500
         num_steps_per_env = 24
         save_interval = 100
-        resume = False
-        load_run = -1
-        checkpoint = -1

@@ -1,5 +1,5 @@
 """Unitree Go2 jump tasks (fixed 0.3 m; random U[0, 0.5] m; onto a 0.35 m box)."""
-from ..base.legged_robot_config import LeggedRobotCfg, LeggedRobotCfgPPO
+from ..base.legged_robot_config import LeggedRobotCfg
 
 LEGS = ("FL", "FR", "RL", "RR")
 LEG_JOINTS = ("hip", "thigh", "calf")
@@ -106,6 +106,3 @@ class Go2BoxJumpCfg(Go2JumpCfg):
         # the face with its front feet (32 envs x 999 steps, CPU: 103 falls; 42 with a 0.08 m tuck)
         flight_tuck = 0.12
 
-
-class Go2JumpCfgPPO(LeggedRobotCfgPPO):
-    """PPO for the Go2 tasks: the default preset as it is (each task logs under its own name)."""

@@ -1,5 +1,5 @@
 """X02-lite jump tasks (paper §4: fixed 0.2 m per jump; random U[0, 0.3] m)."""
-from ..base.legged_robot_config import LeggedRobotCfg, LeggedRobotCfgPPO
+from ..base.legged_robot_config import LeggedRobotCfg
 
 LEGS = ("left", "right")
 LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch")
@@ -69,6 +69,3 @@ class X02JumpRandomCfg(X02JumpCfg):
     class commands(X02JumpCfg.commands):
         jump_distance = (0.0, 0.3)
 
-
-class X02JumpCfgPPO(LeggedRobotCfgPPO):
-    """PPO for the X02 tasks: the default preset as it is (each task logs under its own name)."""

@@ -1,4 +1,4 @@
-"""The policy observation, declared once (paper §3.4, "State Space").
+"""The policy observation, declared once (paper §3.4, "State Space"): the contract of env and deploy.
 
 An ordered list of named terms (name, size, scale, noise). The env, the noise vector, the ONNX
 metadata, the deploy runtime and sim2sim all derive from this one declaration; the term functions
@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .utils.xp import namespace
+from .math import Arrays, namespace, quat_to_rpy
 
 JOINTS = "joints"  # size placeholder: the robot's number of actuated joints
 
@@ -41,32 +41,6 @@ OBS_TERMS = (
     ObsTerm("delta_action", JOINTS, 1.0, 0.01),
     ObsTerm("joint_vel", JOINTS, 0.05, 1.5),
 )
-
-
-def quat_to_rpy(q):
-    """(..., 4) quaternions (w, x, y, z) -> roll, pitch, yaw (ZYX Euler), each (...)."""
-    xp = namespace(q)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    roll = xp.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = xp.arcsin(xp.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = xp.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def quat_rotate_inverse(q, v):
-    """Rotate world vectors v (..., 3) into the frame of quaternions q (..., 4)."""
-    xp = namespace(q)
-    w, u = q[..., :1], q[..., 1:]
-    a = v * (2.0 * w * w - 1.0)
-    b = xp.cross(u, v, axis=-1) * w * 2.0 if xp is np else xp.cross(u, v, dim=-1) * w * 2.0
-    c = u * (u * v).sum(-1, keepdims=True) * 2.0 if xp is np else u * (u * v).sum(-1, keepdim=True) * 2.0
-    return a - b + c
-
-
-def quat_rotate(q, v):
-    """Rotate vectors v (..., 3) of the frame of quaternions q (..., 4) into the world."""
-    xp = namespace(q)
-    return quat_rotate_inverse(xp.concatenate([q[..., :1], -q[..., 1:]], -1), v)
 
 
 def term_values(quat, lin_vel_base, ang_vel_base, q, dq, a_ff):
@@ -101,8 +75,6 @@ def noise_vector(n_joints, terms=OBS_TERMS, like=None):
     vec = np.concatenate([np.full(t.dim(n_joints), t.noise * t.scale) for t in terms])
     if like is None or namespace(like) is np:
         return vec
-    from .utils.xp import Arrays
-
     return Arrays.like(like).asarray(vec)
 
 

@@ -9,13 +9,11 @@ class TaskRegistry:
         self.tasks[name] = (env_class, env_cfg, train_cfg)
 
     def names(self):
-        _load_tasks()
         return sorted(self.tasks)
 
     def _lookup(self, name, parser=None):
-        _load_tasks()
         if name not in self.tasks:
-            msg = f"unknown task {name!r}; accepted: {', '.join(sorted(self.tasks))}"
+            msg = f"unknown task {name!r}; accepted: {', '.join(self.names())}"
             if parser is not None:
                 parser.error(msg)  # one line on stderr, exit code 2
             raise KeyError(msg)
@@ -30,23 +28,13 @@ class TaskRegistry:
             train.runner.experiment_name = name
         return env, train
 
-    def get_env_class(self, name, parser=None):
-        return self._lookup(name, parser)[0]
-
     def make_env(self, name, env_cfg, parser=None, **kwargs):
         """The task's env on env_cfg (legged_gym's make_env); with a parser, a config the env refuses
         (ValueError: a --cfg value, a missing scene) is the parser's one-line error, exit 2."""
-        env_class = self.get_env_class(name, parser)
+        env_class = self._lookup(name, parser)[0]
         if parser is None:
             return env_class(env_cfg, **kwargs)
         try:
             return env_class(env_cfg, **kwargs)
         except ValueError as e:
             parser.error(str(e))
-
-
-task_registry = TaskRegistry()
-
-
-def _load_tasks():
-    from .. import envs  # noqa: F401  (registers the tasks)

@@ -14,7 +14,9 @@ import sys
 
 import numpy as np
 
-from .curves import EPISODE_LENGTH, converged_iteration, read_run, resume_chain, run_config
+from .. import ROOT_DIR
+from ..rl.checkpoints import read_run_config
+from .curves import EPISODE_LENGTH, converged_iteration, read_run, resume_chain
 
 ROBOT_TASKS = {"go2": "go2_jump", "x02": "x02_jump"}
 
@@ -49,7 +51,7 @@ def find_run(log_root, name):
     return os.path.join(log_root, runs[-1]) if runs else None
 
 
-def train_many(root, task, jobs, max_iterations, num_envs, device, parallel, log=print):
+def train_many(task, jobs, max_iterations, num_envs, device, parallel, log=print):
     """Train jobs [(name, flags, seed)] with scripts/train.py, a clean process per run, up to
     ``parallel`` at once (one GPU runs several: each gets a share of it); RuntimeError naming the
     first that failed."""
@@ -58,7 +60,7 @@ def train_many(root, task, jobs, max_iterations, num_envs, device, parallel, log
         while pending and len(running) < max(1, parallel):
             name, flags, seed = pending.pop(0)
             log(f"training {task} {name} ({max_iterations} iterations) ...")
-            cmd = train_cmd(root, task, name, flags, seed, max_iterations, num_envs, device)
+            cmd = train_cmd(task, name, flags, seed, max_iterations, num_envs, device)
             running.append((name, subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                                    env=run_env(device, parallel))))
         name, proc = running.pop(0)
@@ -80,8 +82,8 @@ def run_env(device, parallel):
     return env
 
 
-def train_cmd(root, task, name, flags, seed, max_iterations, num_envs, device):
-    cmd = [sys.executable, os.path.join(root, "scripts", "train.py"), "--task", task, "--run_name", name,
+def train_cmd(task, name, flags, seed, max_iterations, num_envs, device):
+    cmd = [sys.executable, os.path.join(ROOT_DIR, "scripts", "train.py"), "--task", task, "--run_name", name,
            "--seed", str(seed), "--max_iterations", str(max_iterations), "--headless", *flags]
     if num_envs:
         cmd += ["--num_envs", str(num_envs)]
@@ -101,14 +103,14 @@ def _run(cmd, what):
 def _steps_cfg(run_dir):
     """(envs x steps per iteration, iterations per episode) from the run's config.yaml; RuntimeError
     naming the run if it has none train.py wrote."""
-    cfg = run_config(run_dir)
+    cfg = read_run_config(run_dir)
     try:
-        env, per_env = cfg["env"], cfg["train"]["num_steps_per_env"]
+        env, per_env = cfg["env"], cfg["train"]["runner"]["num_steps_per_env"]
         episode = env["env"]["episode_length_s"] / env["control"]["control_dt"]
         return env["env"]["num_envs"] * per_env, int(np.ceil(episode / per_env))
     except (KeyError, TypeError, ZeroDivisionError):
         raise RuntimeError(f"{run_dir}: no config.yaml from train.py (env.env.num_envs, episode_length_s, "
-                           "control.control_dt, train.num_steps_per_env)") from None
+                           "control.control_dt, train.runner.num_steps_per_env)") from None
 
 
 def run_steps(run_dir):
@@ -132,13 +134,13 @@ def zero_policy_bundle(task, out, device="cpu"):
     """A bundle whose policy always outputs 0: the SLIP feedforward alone (k_b = 0 in effect)."""
     import torch
 
-    from .export import export_bundle
-    from .ppo import SrlRunner, rsl_rl_cfg
-    from .task_registry import task_registry
+    from ..envs import task_registry
+    from ..rl.export import export_bundle
+    from ..rl.runner import SrlRunner, rsl_rl_cfg
 
     env_cfg, train_cfg = task_registry.get_cfgs(task)
     env_cfg.env.num_envs = 1
-    env = task_registry.get_env_class(task)(env_cfg, sim_backend="mujoco", sim_device=device)
+    env = task_registry.make_env(task, env_cfg, sim_backend="mujoco", sim_device=device)
     runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=None, device=device)
     actor = runner.alg.get_policy()
     last = [m for m in actor.mlp.modules() if isinstance(m, torch.nn.Linear)][-1]
@@ -151,8 +153,9 @@ def zero_policy_bundle(task, out, device="cpu"):
 
 def sim2sim_summary(bundle, task, trials, seed):
     """sim2sim's summary (success, jumps, jump_distance_achieved, ...) of ``trials`` DR episodes."""
-    from .sim2sim import open_runtime, run_sim2sim, summarize
-    from .task_registry import task_registry
+    from ..envs import task_registry
+    from .metrics import summarize
+    from .sim2sim import open_runtime, run_sim2sim
 
     env_cfg, _ = task_registry.get_cfgs(task)
     runtime = open_runtime(bundle, env_cfg, trials, seed)
@@ -160,10 +163,10 @@ def sim2sim_summary(bundle, task, trials, seed):
     return summarize(metrics)
 
 
-def export_run(root, task, run_dir, device, checkpoint=-1):
+def export_run(task, run_dir, device, checkpoint=-1):
     """Export a run's checkpoint (-1: the last) with play.py, which applies the run's trained PD
     gains; return the bundle folder."""
-    cmd = [sys.executable, os.path.join(root, "scripts", "play.py"), "--task", task, "--experiment_name",
+    cmd = [sys.executable, os.path.join(ROOT_DIR, "scripts", "play.py"), "--task", task, "--experiment_name",
            os.path.basename(os.path.dirname(run_dir)), "--load_run", os.path.basename(run_dir),
            "--checkpoint", str(checkpoint), "--steps", "1"]
     if device:
@@ -179,7 +182,7 @@ def mean_spread(values):
     return float(np.mean(v)), float(np.max(v) - np.min(v)) if len(v) > 1 else 0.0
 
 
-def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, trials, device, log=print,
+def performance_table(log_root, robot, seeds, max_iterations, num_envs, trials, device, log=print,
                       parallel=1, methods=None):
     """Train what is missing (runs named perf_<method>_s<seed>; ``parallel`` at once), evaluate,
     return (rows, markdown). ``methods``: the keys of the rows to make (default all, in table order)."""
@@ -187,7 +190,7 @@ def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, tr
     chosen = [m for m in METHODS if methods is None or m[1] in methods]
     missing = [(run_name(key, seed), flags, seed) for _, key, flags, _ in chosen if flags is not None
                for seed in method_seeds(key, seeds) if find_run(log_root, run_name(key, seed)) is None]
-    train_many(root, task, missing, max_iterations, num_envs, device, parallel, log)
+    train_many(task, missing, max_iterations, num_envs, device, parallel, log)
     rows = []
     for label, key, flags, paper in chosen:
         steps, trained, runs, summaries = [], [], [], []
@@ -203,7 +206,7 @@ def performance_table(root, log_root, robot, seeds, max_iterations, num_envs, tr
                 reached, done = run_steps(run)
                 steps.append(reached)
                 trained.append(done)
-                summaries.append(sim2sim_summary(export_run(root, task, run, device), task, trials, seed))
+                summaries.append(sim2sim_summary(export_run(task, run, device), task, trials, seed))
         rows.append({"method": label, "key": key, "runs": runs, "training_steps": steps, "trained_steps": trained,
                      "success": [s["success"] for s in summaries],
                      "jumps_per_episode": [s["jumps"] for s in summaries],

@@ -1,6 +1,8 @@
 """Training curves from a run's tensorboard log, and the paper's "training steps"."""
 import os
 
+from ..rl.checkpoints import read_run_config
+
 EPISODE_LENGTH = "Train/mean_episode_length"
 CONVERGED_LENGTH = 950   # paper §4: converged = mean episode length consistently above 950 of 1000
 
@@ -33,24 +35,13 @@ def read_run(dirs, tags=(EPISODE_LENGTH,), require=True, starts=None):
     return out
 
 
-def run_config(run_dir):
-    """The run's config.yaml as train.py wrote it ({} when it has none)."""
-    import yaml
-
-    path = os.path.join(run_dir, "config.yaml")
-    if not os.path.isfile(path):
-        return {}
-    with open(path) as f:
-        return yaml.safe_load(f) or {}
-
-
 def resume_chain(run_dir):
     """[first run, ..., run_dir]: the runs run_dir was resumed from (config.yaml's ``resumed_from``),
     oldest first, as far as they are beside it; so a run trained in several --resume sittings reads
     as one curve."""
     chain, seen = [run_dir], {os.path.realpath(run_dir)}
     while True:
-        source = run_config(chain[0]).get("resumed_from")
+        source = read_run_config(chain[0]).get("resumed_from")
         if not source:
             break
         # the checkpoint path may come from another machine: look for its run beside this one

@@ -1,6 +1,10 @@
-"""Command-line helpers shared by the scripts: one-line errors, legged_gym's flags."""
+"""Command-line helpers shared by the scripts: one-line errors, legged_gym's flags, --cfg."""
 import argparse
+import math
+import os
 import sys
+
+from .config import override
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -13,10 +17,12 @@ class ArgumentParser(argparse.ArgumentParser):
 
 def add_legged_gym_args(parser, task_default="x02_jump"):
     """legged_gym's flags, same names and meaning."""
-    parser.add_argument("--task", default=task_default, help="task name (see --help for the list)")
-    parser.add_argument("--num_envs", type=int, help="number of parallel environments")
+    from .envs import task_registry
+
+    parser.add_argument("--task", default=task_default, help=f"task name: {', '.join(task_registry.names())}")
+    parser.add_argument("--num_envs", type=positive(int), help="number of parallel environments")
     parser.add_argument("--seed", type=int, help="random seed")
-    parser.add_argument("--max_iterations", type=int, help="PPO iterations to run")
+    parser.add_argument("--max_iterations", type=positive(int), help="PPO iterations to run")
     parser.add_argument("--resume", action="store_true", help="resume from a checkpoint of --load_run")
     parser.add_argument("--load_run", default="-1", help="run folder under logs/<experiment>/ (-1: latest)")
     parser.add_argument("--checkpoint", type=int, default=-1, help="checkpoint iteration (-1: latest)")
@@ -36,47 +42,16 @@ def add_cfg_arg(parser, help="override a task config value, as in train.py (e.g.
 
 
 def positive(kind=int, zero=False):
-    """An argparse type: a number > 0 (>= 0 with zero=True)."""
+    """An argparse type: a finite number > 0 (>= 0 with zero=True)."""
     def check(text):
         try:
             v = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a number")
-        if v < 0 or (v == 0 and not zero):
-            raise argparse.ArgumentTypeError(f"{text!r} must be {'>=' if zero else '>'} 0")
+        if not math.isfinite(v) or v < 0 or (v == 0 and not zero):
+            raise argparse.ArgumentTypeError(f"{text!r} must be a finite number {'>=' if zero else '>'} 0")
         return v
     return check
-
-
-def override(cfg, item):
-    """Apply one SECTION.KEY=VALUE (--cfg) to a task config (the key must exist)."""
-    import yaml
-
-    if "=" not in item or "." not in item.split("=", 1)[0]:
-        raise ValueError(f"--cfg {item!r}: expected SECTION.KEY=VALUE")
-    path, text = item.split("=", 1)
-    *sections, key = path.split(".")
-    obj = cfg
-    for i, sec in enumerate(sections):
-        if not hasattr(obj, sec):
-            raise ValueError(f"--cfg {item!r}: no config section {sec!r}")
-        if isinstance(getattr(obj, sec), dict):
-            # SECTION.DICT.NAME=VALUE sets one entry (a new name too: rewards.weights.body_pos=[1,1]);
-            # the dict is copied, so the task's class-level default stays as it is for other tasks
-            if i != len(sections) - 1:
-                raise ValueError(f"--cfg {item!r}: {sec!r} is a mapping; expected {'.'.join(sections[:i + 1])}.NAME=VALUE")
-            setattr(obj, sec, {**getattr(obj, sec), key: yaml.safe_load(text)})
-            return
-        obj = getattr(obj, sec)
-    if not hasattr(obj, key):
-        raise ValueError(f"--cfg {item!r}: {'.'.join(sections)} has no key {key!r}")
-    value, old = yaml.safe_load(text), getattr(obj, key)
-    if isinstance(old, (int, float)) and not isinstance(old, bool) and isinstance(value, str):
-        try:
-            value = float(value)   # YAML reads 1e-4 (no dot) as a string
-        except ValueError:
-            raise ValueError(f"--cfg {item!r}: {path} takes a number, not {text!r}")
-    setattr(obj, key, value)
 
 
 def apply_overrides(env_cfg, train_cfg, items, parser):
@@ -88,3 +63,29 @@ def apply_overrides(env_cfg, train_cfg, items, parser):
             override(train_cfg if hasattr(train_cfg, section) and not hasattr(env_cfg, section) else env_cfg, item)
         except ValueError as e:
             parser.error(str(e))
+
+
+def writable_dir(path, parser, what="logs"):
+    """Create ``path`` (and its parents) or end with the parser's one-line error."""
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError as e:
+        parser.error(f"cannot create the {what} folder {path} ({e.strerror or type(e).__name__}); "
+                     "set LEGGED_SRL_LOGS to a writable folder")
+    return path
+
+
+def device_of(name):
+    """A --device value (default: cuda:0 when a GPU is present, else cpu); ValueError (one line) for
+    one that is malformed or names a GPU this machine lacks."""
+    import re
+
+    import torch
+
+    if name is None:
+        return "cuda:0" if torch.cuda.is_available() else "cpu"
+    if name != "cpu" and not re.fullmatch(r"cuda(:\d+)?", name):
+        raise ValueError(f"--device {name!r}: accepted are cpu, cuda, cuda:N")
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise ValueError(f"--device {name}: no CUDA GPU here; use --device cpu")
+    return name if name != "cuda" else "cuda:0"

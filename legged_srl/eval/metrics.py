@@ -1,120 +1,28 @@
-"""Jump metrics measured on the robot (not the reference): take-offs, landings, apex, distance.
-
-A flight is a stretch of at least ``min_flight_s`` with no foot in contact. Per environment it
-counts jumps and sums apex height (CoM above its height at take-off), flight time, and distance
-(CoM x from one landing to the next; the first jump from the episode start). Written with the
-functions numpy and torch share, so training, evaluation and sim2sim measure alike.
-"""
+"""The paper's Tables performance and metrics, measured per episode (numpy, any backend), and the
+table they print as. Jumps are counted by ``legged_srl.contact.JumpTracker``, as in the env."""
+import math
 import warnings
 
 import numpy as np
 
-from .xp import Arrays
-
-
-CONTACT_HEIGHT_M = 0.02  # a foot within this of the ground (above its resting height) is down
-
-
-def feet_down(feet_z, rest_height, ground=0.0):
-    """(..., L) bool: each foot within CONTACT_HEIGHT_M of the ground."""
-    return feet_z - rest_height - ground < CONTACT_HEIGHT_M
-
-
-def ground_height(x, terrain, box_height=None):
-    """Ground height (m) under world x ((N,) or (N, k)) for a task's ``terrain`` config: flat 0, or
-    the box's height from its front face on (the box-jump scene); box_height: (N,) per world (the
-    training curriculum's), else terrain.box_height."""
-    from .xp import namespace
-
-    xp = namespace(x)
-    if terrain.box_front_x is None:
-        return 0 * x
-    h = float(terrain.box_height) if box_height is None else box_height.reshape((-1,) + (1,) * (x.ndim - 1))
-    return xp.where(x >= float(terrain.box_front_x), 0 * x + h, 0 * x)
-
-
-def on_box(down, feet_x, terrain):
-    """(N,) every foot down on the box top (box-jump scene), or None on flat ground."""
-    if terrain.box_front_x is None:
-        return None
-    return (down & (feet_x >= float(terrain.box_front_x))).all(-1)
-
-
-def touched_down(down):
-    """(...,) the robot has landed: both feet of a biped, or at least a pair of a quadruped's."""
-    return down.all(-1) if down.shape[-1] == 2 else down.sum(-1) >= 2
-
-
-class JumpTracker:
-    def __init__(self, num_envs, arr: Arrays, min_flight_s=0.05):
-        self.n, self.arr, self.min_flight = num_envs, arr, float(min_flight_s)
-        a = arr
-        self.air_time = a.zeros(num_envs)
-        self.takeoff_z = a.zeros(num_envs)
-        self.max_z = a.zeros(num_envs)
-        self.last_land_x = a.zeros(num_envs)
-        self.peak_vel = a.zeros(num_envs)
-        self.jumps = a.zeros(num_envs)
-        self.sum_apex = a.zeros(num_envs)
-        self.sum_flight = a.zeros(num_envs)
-        self.sum_dist = a.zeros(num_envs)
-        self.was_air = a.bool(num_envs)
-
-    def reset(self, env_ids, com_x):
-        xp = self.arr.xp
-        m = self.arr.mask(self.n, env_ids)
-        for name in ("air_time", "takeoff_z", "max_z", "jumps", "sum_apex", "sum_flight", "sum_dist", "peak_vel"):
-            setattr(self, name, xp.where(m, 0 * getattr(self, name), getattr(self, name)))
-        self.last_land_x = xp.where(m, com_x + 0 * self.last_land_x, self.last_land_x)
-        self.was_air = xp.where(m, self.was_air & False, self.was_air)
-
-    def update(self, airborne, com_pos, com_vel, dt):
-        """airborne: (N,) no foot in contact; com_pos, com_vel: (N, 3) world frame."""
-        xp = self.arr.xp
-        takeoff = airborne & ~self.was_air
-        land = ~airborne & self.was_air
-        self.takeoff_z = xp.where(takeoff, com_pos[:, 2], self.takeoff_z)
-        self.max_z = xp.where(takeoff, com_pos[:, 2], xp.maximum(self.max_z, com_pos[:, 2]))
-        self.air_time = xp.where(airborne, self.air_time + dt, self.air_time)
-        speed = xp.sqrt((com_vel * com_vel).sum(-1))
-        self.peak_vel = xp.maximum(self.peak_vel, speed)
-        counted = land & (self.air_time >= self.min_flight)
-        self.jumps = self.jumps + counted
-        self.sum_apex = self.sum_apex + xp.where(counted, self.max_z - self.takeoff_z, 0 * self.max_z)
-        self.sum_flight = self.sum_flight + xp.where(counted, self.air_time, 0 * self.air_time)
-        self.sum_dist = self.sum_dist + xp.where(counted, com_pos[:, 0] - self.last_land_x, 0 * self.max_z)
-        self.last_land_x = xp.where(counted, com_pos[:, 0], self.last_land_x)
-        self.air_time = xp.where(land, 0 * self.air_time, self.air_time)
-        self.was_air = airborne
-
-    def summary(self, idx):
-        """Per-episode means over environments idx: jumps, apex (m), flight time (s), distance (m), peak speed."""
-        j = self.jumps[idx]
-        denom = j.clip(1, None) if self.arr.xp.__name__ == "numpy" else j.clamp_min(1)
-        return {"jumps": j, "apex": self.sum_apex[idx] / denom, "flight_time": self.sum_flight[idx] / denom,
-                "distance": self.sum_dist[idx] / denom, "peak_vel": self.peak_vel[idx]}
+from ..contact import JumpTracker
+from ..math import Arrays, quat_to_rpy
+from ..slip.terrain import on_box
 
 
 class EpisodeRecorder:
-    """Per-episode metrics of the paper's Tables performance and metrics (numpy, any backend).
+    """Per-episode metrics. Fed once per control step; an episode fails at its first |pitch| or
+    |roll| over the limit (or a non-finite state) and is not counted after that. A jump's distance is
+    set beside the command the reference had then."""
 
-    Fed once per control step; an episode fails at its first |pitch| or |roll| over the limit (or a
-    non-finite state) and is not counted after that. Jumps are flights of >= ``min_flight_s`` with
-    every foot off the ground; a jump's distance is the CoM x from the previous landing (or the
-    start) to its landing, set beside the command the reference had then."""
-
-    def __init__(self, n, dt, offset, max_pitch_deg, max_roll_deg, min_flight_s=0.05, trace_env=0):
+    def __init__(self, n, dt, offset, max_pitch_deg, max_roll_deg, trace_env=0):
         self.n, self.dt, self.offset = n, float(dt), np.asarray(offset, dtype=np.float64)
         self.max_pitch, self.max_roll = np.radians(max_pitch_deg), np.radians(max_roll_deg)
-        self.min_flight = float(min_flight_s)
         self.alive = np.ones(n, dtype=bool)
         self.steps = 0
         self.fell_at = np.full(n, -1)
         self.cols = {k: [] for k in ("pos_err", "foot_err", "vx", "vx_target", "speed")}
-        self.air_prev = np.zeros(n, dtype=bool)
-        self.air_t, self.take_z, self.max_z = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.jumps, self.apex_sum, self.flight_sum = np.zeros(n), np.zeros(n), np.zeros(n)
-        self.last_land_x = None
+        self.jump = None   # a JumpTracker from the first update (the CoM's start)
         self.dist_cmd, self.dist_got = [], []
         self.trace_env = trace_env
         self.on_box = None   # (N,) reached the box top, once update() is given on_box (box jump)
@@ -125,13 +33,12 @@ class EpisodeRecorder:
                on_box=None):
         """on_box: (N,) every foot down on the box top (box jump); an episode that gets there and
         does not fall counts as a box landing."""
-        from ..obs import quat_to_rpy
-
         a = lambda x: np.asarray(x, dtype=np.float64)  # noqa: E731
         base_quat, com, com_vel, slip_com, slip_vel = a(base_quat), a(com), a(com_vel), a(slip_com), a(slip_vel)
         feet_base, foot_targets, command = a(feet_base), a(foot_targets), a(command)
-        if self.last_land_x is None:
-            self.last_land_x = com[:, 0].copy()
+        if self.jump is None:
+            self.jump = JumpTracker(self.n, Arrays("numpy"))
+            self.jump.reset(np.ones(self.n, dtype=bool), com[:, 0])
         self.steps += 1
         roll, pitch, _ = quat_to_rpy(base_quat)
         fell = self.alive & ((np.abs(pitch) > self.max_pitch) | (np.abs(roll) > self.max_roll) |
@@ -151,20 +58,10 @@ class EpisodeRecorder:
             seen = self.on_box if self.on_box is not None else np.zeros(self.n, dtype=bool)
             self.on_box = seen | (np.asarray(on_box, dtype=bool) & al)
         air = ~np.asarray(feet_down, dtype=bool).any(-1) & al
-        took = air & ~self.air_prev
-        self.take_z = np.where(took, com[:, 2], self.take_z)
-        self.max_z = np.where(took, com[:, 2], np.maximum(self.max_z, com[:, 2]))
-        self.air_t = np.where(air, self.air_t + self.dt, self.air_t)
-        landed = ~air & self.air_prev & (self.air_t >= self.min_flight) & al
-        self.jumps += landed
-        self.apex_sum += np.where(landed, self.max_z - self.take_z, 0)
-        self.flight_sum += np.where(landed, self.air_t, 0)
+        landed, distance = self.jump.update(air, com, com_vel, self.dt, alive=al)
         for i in np.nonzero(landed)[0]:
             self.dist_cmd.append(float(command[i]))
-            self.dist_got.append(float(com[i, 0] - self.last_land_x[i]))
-        self.last_land_x = np.where(landed, com[:, 0], self.last_land_x)
-        self.air_t = np.where(~air, 0, self.air_t)
-        self.air_prev = air
+            self.dist_got.append(float(distance[i]))
         e, tr = self.trace_env, self.trace
         tr["t"].append(self.steps * self.dt)
         tr["vx"].append(com_vel[e, 0]); tr["vx_target"].append(slip_vel[e, 0])  # noqa: E702
@@ -178,13 +75,13 @@ class EpisodeRecorder:
             warnings.simplefilter("ignore", RuntimeWarning)
             mean_vx, mean_vt = np.nanmean(c["vx"], 0), np.nanmean(c["vx_target"], 0)
             vel_err = 100.0 * (mean_vx - mean_vt) / np.abs(mean_vt)
-            j = np.maximum(self.jumps, 1)
+            jumps = self.jump.summary()
             out = {
                 "success": (self.fell_at < 0).astype(float),
                 "episode_s": np.where(self.fell_at < 0, self.steps, self.fell_at) * self.dt,
-                "jumps": self.jumps.copy(),
-                "jump_height": np.where(self.jumps > 0, self.apex_sum / j, np.nan),
-                "flight_time": np.where(self.jumps > 0, self.flight_sum / j, np.nan),
+                "jumps": jumps["jumps"].copy(),
+                "jump_height": np.where(jumps["jumps"] > 0, jumps["apex"], np.nan),
+                "flight_time": np.where(jumps["jumps"] > 0, jumps["flight_time"], np.nan),
                 "peak_velocity": np.nanmax(c["speed"], 0),
                 "body_pos_err_mean": np.nanmean(c["pos_err"], 0), "body_pos_err_max": np.nanmax(c["pos_err"], 0),
                 "foot_err_mean": np.nanmean(c["foot_err"], 0), "foot_err_max": np.nanmax(c["foot_err"], 0),
@@ -244,3 +141,44 @@ class RewardByState:
         lines.append("| all | 1.00 | " + " | ".join(f"{v:+.2f}" for v in total)
                      + f" | {total.sum():+.2f} | {sum(self.negative.values()) / n:.2f} |")
         return "\n".join(lines)
+
+
+METRIC_ROWS = [("success rate", "success", "{:.3f}"), ("jumps / episode", "jumps", "{:.2f}"),
+               ("jump height (m)", "jump_height", "{:.3f}"), ("flight time (s)", "flight_time", "{:.3f}"),
+               ("peak velocity (m/s)", "peak_velocity", "{:.3f}"),
+               ("body-position error mean (m)", "body_pos_err_mean", "{:.3f}"),
+               ("body-position error max (m)", "body_pos_err_max", "{:.3f}"),
+               ("foot error mean (m)", "foot_err_mean", "{:.3f}"), ("foot error max (m)", "foot_err_max", "{:.3f}"),
+               ("velocity tracking error (%)", "vel_track_err_pct", "{:+.1f}"),
+               ("torque / limit, mean (hardest joint)", "torque_mean_frac", "{:.2f}"),
+               ("steps at the torque limit (hardest joint)", "torque_at_limit", "{:.3f}"),
+               ("jump distance commanded (m)", "jump_distance_commanded", "{:.3f}"),
+               ("jump distance achieved (m)", "jump_distance_achieved", "{:.3f}"),
+               ("jump distance error, absolute (m)", "jump_distance_abs_err", "{:.3f}"),
+               ("box landing rate (box jump)", "box_landed", "{:.3f}")]
+
+
+def summarize(metrics):
+    out = {}
+    for _, key, _ in METRIC_ROWS:
+        if key not in metrics:   # box landing (box task only) and the per-jump distance error (below)
+            continue
+        v = np.asarray(metrics[key], dtype=np.float64)
+        out[key] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
+    got, cmd = np.asarray(metrics["jump_distance_achieved"]), np.asarray(metrics["jump_distance_commanded"])
+    out["jump_distance_achieved"] = float(got.mean()) if len(got) else float("nan")
+    out["jump_distance_commanded"] = float(cmd.mean()) if len(cmd) else float("nan")
+    out["jump_distance_abs_err"] = float(np.abs(got - cmd).mean()) if len(got) else float("nan")
+    if "torque_per_joint" in metrics:
+        out["torque_per_joint"] = metrics["torque_per_joint"]
+    return out
+
+
+def table(summary, title):
+    lines = [f"| {title} | value |", "|---|---|"]
+    for label, key, fmt in METRIC_ROWS:
+        if key not in summary:
+            continue
+        v = summary[key]
+        lines.append(f"| {label} | {fmt.format(v) if math.isfinite(v) else 'n/a'} |")
+    return "\n".join(lines)

@@ -6,19 +6,20 @@ bundle's control rate (100 Hz). The runtime sees only
 sensor-like inputs: the IMU's orientation and gyro, a base-velocity estimate (the IMU velocimeter),
 joint encoders. Domain randomization (the training table) is on or off.
 """
-import math
 import os
 
 import numpy as np
 import torch
 
-from .. import obs as obs_decl
+from ..contact import feet_down, touched_down
+from ..math import quat_rotate_inverse
 from ..sim import default_qpos, load_model
-from ..sim.assist import attitude_hold_torque, hold_inertia
+from ..sim.base import all_worlds
 from ..sim.domain_rand import DomainRandomizer
 from ..sim.model import foot_contact_heights, joint_qpos_adr, set_pd_gains
 from ..sim.mujoco_sim import MujocoSim
-from .metrics import EpisodeRecorder, feet_down, ground_height, on_box, touched_down
+from ..slip.terrain import ground_height, landing_height, on_box
+from .metrics import EpisodeRecorder
 
 PHYSICS_DT = 0.001
 
@@ -35,25 +36,23 @@ def open_runtime(bundle, cfg, num_robots, seed=0):
     return SrlRuntime(bundle, joint_names=names, robot=cfg.asset.scene.split("/")[0], num_robots=num_robots, seed=seed)
 
 
-def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None, physics_dt=PHYSICS_DT,
-                hold_attitude=0.0):
-    """Roll out ``episodes`` robots in parallel; return (per-episode metrics, recorder with a trace).
-    hold_attitude: W rad/s of an outside torque holding the trunk level (``sim/assist.py``; a
-    diagnosis of what the policy's own attitude control costs, never a deployment setting)."""
+def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None, physics_dt=PHYSICS_DT):
+    """Roll out ``episodes`` robots in parallel; return (per-episode metrics, recorder with a trace)."""
     model = load_model(cfg)
     model.opt.timestep = physics_dt
     set_pd_gains(model, runtime.meta)  # the robot runs the bundle's own PD
     decimation = int(round(runtime.dt / physics_dt))
+    if decimation < 1 or abs(decimation * physics_dt - runtime.dt) > 1e-9:
+        raise ValueError(f"--physics_dt {physics_dt:g} must divide the bundle's control step {runtime.dt:g} s")
     n = episodes
     sim = MujocoSim(model, n, decimation, nthread=nthread)
     dr = DomainRandomizer(cfg.domain_rand, sim, model.body(cfg.asset.base_body).id, runtime.dt, seed=seed)
     if not domain_rand:
         dr.cfg.enabled = False
-    dr.sample(torch.arange(n))
+    everyone = all_worlds(n)
+    dr.sample(everyone)
     q0 = torch.as_tensor(default_qpos(model, cfg), dtype=torch.float32).repeat(n, 1)
-    if hold_attitude:
-        base, inertia = model.body(cfg.asset.base_body).id, hold_inertia(model, cfg)
-    sim.reset(None, q0, torch.zeros(n, model.nv))
+    sim.reset(everyone, q0, torch.zeros(n, model.nv))
     qadr, dadr = joint_qpos_adr(model)
     feet = [f"{s}_pos" for s in cfg.asset.foot_sites]
     foot_h = foot_contact_heights(model, cfg.asset.foot_sites)
@@ -67,21 +66,18 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
     step = torch.zeros(n, dtype=torch.long)
     touchdown = np.zeros(n, dtype=bool)
     terrain = cfg.terrain
-    box = terrain.box_front_x is not None
     slip_offset_x = com0[:, 0] - t.com_pos[:, 0]
     tau_max = runtime.tau_max[runtime.to_robot]
     alive_steps, frac_sum, at_limit = np.zeros(n), np.zeros((n, model.nu)), np.zeros((n, model.nu))
     for _ in range(int(round(seconds / runtime.dt))):
         qpos, qvel = sim.qpos.numpy().astype(np.float64), sim.qvel.numpy().astype(np.float64)
         # box jump: the height where this jump lands, from the known scene (on a robot: perception)
-        land = ground_height(t.foot_pos[:, 0] + slip_offset_x + gen.command, terrain) if box else None
+        land = landing_height(gen, terrain, slip_offset_x) if terrain.box_front_x is not None else None
         target = runtime.step(sens("imu_quat"), sens("imu_gyro"), sens("imu_linvel"), qpos[:, qadr], qvel[:, dadr],
                               touchdown=touchdown, landing_height=land)
         # the PD's torque demand at this update (its first 1 kHz step), against the torque limits
         frac = np.abs(runtime.torques(target, qpos[:, qadr], qvel[:, dadr], clamp=False)) / tau_max
         sim.set_ctrl(torch.as_tensor(target))
-        if hold_attitude:
-            sim.set_body_torque(base, torch.as_tensor(attitude_hold_torque(qpos[:, 3:7], qvel[:, 3:6], inertia, hold_attitude)))
         sim.step()
         step += 1
         dr.step(step)
@@ -89,7 +85,7 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         fw = np.stack([sens(f) for f in feet], 1)
         down = feet_down(fw[..., 2], foot_h, ground_height(fw[..., 0], terrain))
         touchdown = touched_down(down)
-        fb = obs_decl.quat_rotate_inverse(np.repeat(qpos[:, None, 3:7], len(feet), 1), fw - qpos[:, None, 0:3])
+        fb = quat_rotate_inverse(np.repeat(qpos[:, None, 3:7], len(feet), 1), fw - qpos[:, None, 0:3])
         t = gen.targets()
         rec.update(qpos[:, 3:7], sens("com_pos"), sens("com_vel"), t.com_pos, t.com_vel, fb,
                    runtime.ff.foot_targets(t), down, gen.command, on_box=on_box(down, fw[..., 0], terrain))
@@ -108,44 +104,3 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
                                for i, nm in enumerate(cfg.asset.joint_names)}
     out["runtime_damping"] = runtime.damping.astype(float)
     return out, rec
-
-
-METRIC_ROWS = [("success rate", "success", "{:.3f}"), ("jumps / episode", "jumps", "{:.2f}"),
-               ("jump height (m)", "jump_height", "{:.3f}"), ("flight time (s)", "flight_time", "{:.3f}"),
-               ("peak velocity (m/s)", "peak_velocity", "{:.3f}"),
-               ("body-position error mean (m)", "body_pos_err_mean", "{:.3f}"),
-               ("body-position error max (m)", "body_pos_err_max", "{:.3f}"),
-               ("foot error mean (m)", "foot_err_mean", "{:.3f}"), ("foot error max (m)", "foot_err_max", "{:.3f}"),
-               ("velocity tracking error (%)", "vel_track_err_pct", "{:+.1f}"),
-               ("torque / limit, mean (hardest joint)", "torque_mean_frac", "{:.2f}"),
-               ("steps at the torque limit (hardest joint)", "torque_at_limit", "{:.3f}"),
-               ("jump distance commanded (m)", "jump_distance_commanded", "{:.3f}"),
-               ("jump distance achieved (m)", "jump_distance_achieved", "{:.3f}"),
-               ("jump distance error, absolute (m)", "jump_distance_abs_err", "{:.3f}"),
-               ("box landing rate (box jump)", "box_landed", "{:.3f}")]
-
-
-def summarize(metrics):
-    out = {}
-    for _, key, _ in METRIC_ROWS:
-        if key not in metrics:   # box landing (box task only) and the per-jump distance error (below)
-            continue
-        v = np.asarray(metrics[key], dtype=np.float64)
-        out[key] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
-    got, cmd = np.asarray(metrics["jump_distance_achieved"]), np.asarray(metrics["jump_distance_commanded"])
-    out["jump_distance_achieved"] = float(got.mean()) if len(got) else float("nan")
-    out["jump_distance_commanded"] = float(cmd.mean()) if len(cmd) else float("nan")
-    out["jump_distance_abs_err"] = float(np.abs(got - cmd).mean()) if len(got) else float("nan")
-    if "torque_per_joint" in metrics:
-        out["torque_per_joint"] = metrics["torque_per_joint"]
-    return out
-
-
-def table(summary, title):
-    lines = [f"| {title} | value |", "|---|---|"]
-    for label, key, fmt in METRIC_ROWS:
-        if key not in summary:
-            continue
-        v = summary[key]
-        lines.append(f"| {label} | {fmt.format(v) if math.isfinite(v) else 'n/a'} |")
-    return "\n".join(lines)

@@ -6,12 +6,11 @@ import os
 
 import torch
 
-from .. import obs as obs_decl
+from .. import observation
+from ..config import class_to_dict, plain
 from ..sim.model import model_facts
-from ..slip.feedforward import servo_gains
-from .config import class_to_dict, plain
 
-BUNDLE_VERSION = 1
+BUNDLE_VERSION = 2   # 2: no attitude servo or force feedforward keys; every SLIP parameter present
 META_KEY = "legged_srl"
 
 
@@ -47,14 +46,8 @@ def bundle_facts(env, task):
         "sim_dt": float(cfg.sim.dt),
         "feedforward": cfg.control.feedforward,
         "resync_touchdown": bool(cfg.control.resync_touchdown),
-        # [kp, kd] per joint in joint_names' order and the SLIP states it acts in; None: off
-        "attitude_servo": None if env._servo is None else {
-            "gains": servo_gains(cfg.asset.joint_names, cfg.control.attitude_servo), "states": list(env._servo[1])},
-        # the force feedforward's gain (0: off), with the kp above (slip/feedforward.py)
-        "force_feedforward": float(env.ff.force_gain),
-        "force_feedforward_states": list(env.ff.force_states),
         "jump_distance": [float(v) for v in cfg.commands.jump_distance],
-        "observation": obs_decl.declaration(env.num_actions),
+        "observation": observation.declaration(env.num_actions),
         "obs_dim": env.n_obs,
         "action_dim": env.num_actions,
         "foot_sites": list(cfg.asset.foot_sites),

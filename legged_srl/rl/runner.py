@@ -1,0 +1,175 @@
+"""The rsl_rl runner (rsl-rl-lib 5.5.1) for our env, on its extension points: a PPO subclass
+(the critic warm-up of a fine-tune), a Logger subclass (episode bookkeeping on the device, the env's
+statistics once per iteration, the iteration told to the env) and a runner subclass (checkpoints
+that carry the curriculum, gloo ranks on the CPU)."""
+import os
+
+import torch
+from rsl_rl.algorithms import PPO
+from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils.logger import Logger
+
+from ..config import class_to_dict
+
+# the learning rate of the critic-only updates of a fine-tune's warm-up (SrlPPO.start_critic_warmup)
+CRITIC_WARMUP_LR = 1e-3
+ADAPTIVE_MIN_LR = 1e-5   # rsl_rl's adaptive schedule never goes below it (PPO.update)
+
+
+def rsl_rl_cfg(train_cfg):
+    """The dict OnPolicyRunner takes, from a LeggedRobotCfgPPO."""
+    pol, alg, run = class_to_dict(train_cfg.policy), class_to_dict(train_cfg.algorithm), class_to_dict(train_cfg.runner)
+    model = lambda dims: {"class_name": "MLPModel", "hidden_dims": list(dims),  # noqa: E731
+                          "activation": pol["activation"], "obs_normalization": True}
+    actor = model(pol["actor_hidden_dims"])
+    actor["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": pol["init_noise_std"]}
+    return {
+        "seed": train_cfg.seed,
+        "num_steps_per_env": run["num_steps_per_env"],
+        "save_interval": run["save_interval"],
+        "run_name": run["run_name"],
+        "logger": "tensorboard",
+        # the env resets non-finite worlds itself and its outputs are finite (LeggedRobot._reset,
+        # _compute_observations): rsl_rl's check would read the device from the host every step
+        "check_for_nan": False,
+        # the actor sees the declared observation; the critic also the privileged group
+        "obs_groups": {"actor": ["policy"], "critic": ["policy", "privileged"]},
+        "algorithm": {"class_name": "legged_srl.rl.runner:SrlPPO", **alg},
+        "actor": actor,
+        "critic": model(pol["critic_hidden_dims"]),
+    }
+
+
+def set_learning_rate(alg, schedule, lr):
+    """PPO's schedule and rate, and its optimizer's (rsl_rl writes the optimizer only when adapting)."""
+    alg.schedule, alg.learning_rate = schedule, lr
+    for group in alg.optimizer.param_groups:
+        group["lr"] = lr
+
+
+class SrlPPO(PPO):
+    """rsl_rl's PPO with a critic warm-up for a policy started from a bundle (train.py --init_from).
+
+    The next ``critic_warmup_left`` updates train the critic alone: the actor's parameters are put
+    back after each, so the policy keeps acting as it did while its fresh critic learns its values
+    (and Adam's moments settle meanwhile, so the first real update does not jolt every weight by the
+    learning rate). Those updates run at the fixed ``critic_lr``: the adaptive schedule would read the
+    KL of actor steps that are undone and sit at its 1e-5 floor, where a fresh critic takes hundreds
+    of updates to fit. After them the run's own schedule applies: a fixed one at its learning rate,
+    the adaptive one from its floor (where it climbs while the actor's KL allows)."""
+
+    critic_warmup_left = 0
+
+    def start_critic_warmup(self, updates, critic_lr=CRITIC_WARMUP_LR):
+        self.critic_warmup_left = int(updates)
+        self._own_schedule = (self.schedule, self.learning_rate)
+        if self.critic_warmup_left > 0:
+            set_learning_rate(self, "fixed", critic_lr)
+
+    def update(self):
+        if self.critic_warmup_left <= 0:
+            return super().update()
+        self.critic_warmup_left -= 1
+        kept = [q.detach().clone() for q in self.actor.parameters()]
+        try:
+            return super().update()
+        finally:
+            with torch.no_grad():
+                for q, k in zip(self.actor.parameters(), kept):
+                    q.copy_(k)
+            if self.critic_warmup_left == 0:
+                schedule, lr = self._own_schedule
+                set_learning_rate(self, schedule, ADAPTIVE_MIN_LR if schedule == "adaptive" else lr)
+
+
+class EpisodeLogger(Logger):
+    """rsl_rl's Logger with its per-step episode bookkeeping kept on the device: the returns and
+    lengths of finished episodes are gathered once per iteration (in ``log``) instead of with a host
+    read every step; the buffers it fills (last 100 episodes, in step order) are the same. Once per
+    iteration it also logs the env's episode statistics (``env.episode_log()``) and tells the env the
+    next iteration (``env.set_iteration``)."""
+
+    def __init__(self, env, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.env = env
+        self._finished = []   # per step: (done, return so far, length so far), on the device
+
+    def process_env_step(self, rewards, dones, extras, intrinsic_rewards=None):
+        if self.writer is None or intrinsic_rewards is not None:
+            return super().process_env_step(rewards, dones, extras, intrinsic_rewards)
+        self.cur_reward_sum += rewards
+        self.cur_episode_length += 1
+        done = dones > 0
+        self._finished.append((done.clone(), self.cur_reward_sum.clone(), self.cur_episode_length.clone()))
+        self.cur_reward_sum.masked_fill_(done, 0.0)
+        self.cur_episode_length.masked_fill_(done, 0.0)
+
+    def gather_finished(self):
+        """Move the finished episodes kept since the last call into the 100-episode buffers."""
+        finished, self._finished = self._finished, []
+        if finished:
+            done, ret, length = (torch.stack(t) for t in zip(*finished))
+            self.rewbuffer.extend(ret[done].tolist())
+            self.lenbuffer.extend(length[done].tolist())
+
+    def log(self, it, *args, **kwargs):
+        self.gather_finished()
+        episodes = self.env.episode_log()
+        if self.writer is not None:
+            self.ep_extras.append(episodes)
+        super().log(it, *args, **kwargs)
+        self.env.set_iteration(it + 1)
+
+
+class SrlRunner(OnPolicyRunner):
+    """OnPolicyRunner with our PPO and logger, checkpoints that carry the env's curriculum and the
+    critic warm-up, and a torchrun path that also runs on the CPU."""
+
+    def __init__(self, env, train_cfg, log_dir=None, device="cpu"):
+        super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        self.logger = EpisodeLogger(env, log_dir=log_dir, cfg=self.cfg, env_cfg=self.env.cfg, num_envs=self.env.num_envs,
+                                    is_distributed=self.is_distributed, gpu_world_size=self.gpu_world_size,
+                                    gpu_global_rank=self.gpu_global_rank, device=self.device)
+
+    def learn(self, num_learning_iterations, init_at_random_ep_len=False):
+        self.env.set_iteration(self.current_learning_iteration)
+        return super().learn(num_learning_iterations, init_at_random_ep_len)
+
+    def _configure_multi_gpu(self):
+        """rsl_rl's set-up (NCCL, one GPU per rank) on GPUs; with --device cpu the same ranks over
+        gloo, so ``torchrun --nproc_per_node=N scripts/train.py ... --device cpu`` works (and is tested)."""
+        world = int(os.getenv("WORLD_SIZE", "1"))
+        if world == 1 or str(self.device) != "cpu":
+            return super()._configure_multi_gpu()
+        self.gpu_world_size, self.is_distributed = world, True
+        self.gpu_local_rank = int(os.getenv("LOCAL_RANK", "0"))
+        self.gpu_global_rank = int(os.getenv("RANK", "0"))
+        self.cfg["multi_gpu"] = {"global_rank": self.gpu_global_rank, "local_rank": self.gpu_local_rank,
+                                 "world_size": world}
+        torch.distributed.init_process_group(backend="gloo", rank=self.gpu_global_rank, world_size=world)
+
+    def save(self, path, infos=None):
+        infos = dict(infos or {})
+        infos["curriculum"] = self.env.curriculum_state()
+        infos["critic_warmup_left"] = self.alg.critic_warmup_left
+        # written next to the target and renamed: a save cut short (a kill, a full disk) never
+        # leaves a truncated model_*.pt for --resume to pick up
+        tmp = path + ".tmp"
+        super().save(tmp, infos)
+        os.replace(tmp, path)
+
+    def load_checkpoint(self, path):
+        """Load a checkpoint and continue after its iteration; a bad file raises ValueError in one line."""
+        try:
+            infos = self.load(path, map_location=self.device)
+        except (OSError, RuntimeError, KeyError, EOFError, ValueError) as e:
+            raise ValueError(f"checkpoint {path} could not be loaded ({type(e).__name__}: {str(e).splitlines()[0][:120]})")
+        self.current_learning_iteration += 1
+        stored = infos or {}
+        self.env.load_curriculum_state(stored.get("curriculum"))
+        if self.alg.schedule == "fixed":
+            # rsl_rl's load takes the optimizer's stored rate; a fixed schedule runs the one given now
+            # (the command line's or the config's), as a resumed fine-tune at another rate expects
+            set_learning_rate(self.alg, "fixed", float(self.cfg["algorithm"]["learning_rate"]))
+        self.alg.start_critic_warmup(int(stored.get("critic_warmup_left", 0)))   # one cut short: finish it
+        return infos
