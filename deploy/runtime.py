@@ -162,7 +162,7 @@ class SrlRuntime:
         noise = None
         if self.obs_noise_level:
             noise = self.obs_noise_level * self._noise_rng.uniform(-1.0, 1.0, (len(q), observation.obs_dim(self.n)))
-        obs = np.nan_to_num(observation.build(values, self.n, noise=noise)).astype(np.float32)
+        obs = np.nan_to_num(observation.build(values, self.n, noise=noise), nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
         self.last_obs = obs
         a_fb = np.clip(self.session.run(None, {"obs": obs})[0].astype(np.float64), -1.0, 1.0)
         target = np.clip(a_ff + self.k_b * a_fb, self.lower, self.upper)

@@ -31,20 +31,28 @@ PAPER = {"x02": {"success": 0.985, "peak_velocity": 2.011, "jump_height": 0.127,
          "go2": {"success": 0.998}}
 
 
+def train_backend_cfg(task, meta, trials, domain_rand):
+    """The training env's config for a bundle's trials (``legged_srl.eval.rollout``): its task at the
+    physics step and with the feedforward the policy trained with (the bundle's)."""
+    from legged_srl.eval.rollout import eval_env_cfg
+
+    cfg, _ = task_registry.get_cfgs(task)
+    cfg.sim.dt = float(meta["sim_dt"])
+    cfg.control.feedforward = meta["feedforward"]
+    return eval_env_cfg(cfg, trials, domain_rand)
+
+
 def train_backend_trials(task, meta, bundle, trials, domain_rand, sim, device, seed):
-    """The bundle's ONNX policy in the training env (``legged_srl.eval.rollout``) for one episode of
-    ``trials`` worlds: its task at the bundle's physics step, feedforward and PD."""
+    """The bundle's ONNX policy in the training env for one episode of ``trials`` worlds, with the
+    bundle's PD."""
     import numpy as np
     import onnxruntime as ort
     import torch
 
     from legged_srl.eval.metrics import env_recorder, record_env_step
-    from legged_srl.eval.rollout import eval_env_cfg, make_eval_env
+    from legged_srl.eval.rollout import make_eval_env
 
-    cfg, _ = task_registry.get_cfgs(task)
-    cfg.sim.dt = float(meta["sim_dt"])
-    cfg.control.feedforward = meta["feedforward"]
-    env = make_eval_env(task, eval_env_cfg(cfg, trials, domain_rand), meta, sim, device, seed)
+    env = make_eval_env(task, train_backend_cfg(task, meta, trials, domain_rand), meta, sim, device, seed)
     sess = ort.InferenceSession(os.path.join(bundle, "policy.onnx"), providers=["CPUExecutionProvider"])
     rec = env_recorder(env)
     obs = env.get_observations()

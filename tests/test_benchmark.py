@@ -17,7 +17,7 @@ def test_benchmark_measures_both_cpu_backends_and_the_ppo_breakdown(tmp_path):
                        capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]
     data = json.loads(out.read_text())
-    from legged_srl.utils.task_registry import task_registry
+    from legged_srl.envs import task_registry
 
     steps = task_registry.get_cfgs("go2_jump")[1].runner.num_steps_per_env
     assert data["info"]["device"].startswith("CPU") and data["info"]["mujoco"]
@@ -27,7 +27,7 @@ def test_benchmark_measures_both_cpu_backends_and_the_ppo_breakdown(tmp_path):
         assert row["num_envs"] == 4
         assert row["physics_steps_per_s"] > 0 and row["env_steps_per_s"] > 0 and row["ppo_env_steps_per_s"] > 0
         parts = row["ppo_iteration_ms"]
-        assert set(parts) == {"act", "env_step", "store", "returns", "update"}
+        assert set(parts) == {"act", "env_step", "store", "returns", "update", "log"}
         assert all(v >= 0 for v in parts.values()) and parts["env_step"] > 0 and parts["update"] > 0
         # the parts are the learn loop's own calls, so they add up to about one learn() iteration.
         # Not a timing: the two are single iterations timed apart on a shared machine, so the bounds
@@ -55,9 +55,9 @@ def test_benchmark_bad_cfg_is_a_one_line_error():
 
 
 @pytest.mark.parametrize("flags, message", [
-    (["--num_envs", "0"], "argument --num_envs: '0' must be > 0"),
-    (["--seconds", "-1"], "argument --seconds: '-1' must be > 0"),
-    (["--ppo_iterations", "-2"], "argument --ppo_iterations: '-2' must be >= 0"),
+    (["--num_envs", "0"], "argument --num_envs: '0' must be a finite number > 0"),
+    (["--seconds", "-1"], "argument --seconds: '-1' must be a finite number > 0"),
+    (["--ppo_iterations", "-2"], "argument --ppo_iterations: '-2' must be a finite number >= 0"),
     (["--device", "tpu"], "--device 'tpu': accepted are cpu, cuda, cuda:N"),
 ])
 def test_benchmark_bad_flag_values_are_one_line_errors(flags, message):

@@ -21,23 +21,45 @@ def test_evaluate_writes_outputs(tmp_path):
     assert (tmp_path / "velocity.png").stat().st_size > 10_000
     # the training backend runs at the physics step the bundle's policy trained at
     import yaml
-    with open(os.path.join(ROOT, "deploy", "policies", "go2_jump", "deploy.yaml")) as f:
+    from deploy import POLICIES_DIR
+    with open(os.path.join(POLICIES_DIR, "go2_jump", "deploy.yaml")) as f:
         assert data["training_backend"]["sim_dt"] == yaml.safe_load(f)["sim_dt"]
 
 
 def test_training_backend_takes_the_bundles_feedforward_and_step():
     """An RL-only or w/o-FSM bundle runs on the training backend as it was trained: with its own
     feedforward (none / oscillator) and physics step, not the task's SLIP at the task's step."""
-    sys.path.insert(0, os.path.join(ROOT, "scripts"))
-    from evaluate import train_backend_cfg
+    from tests.conftest import script
+
+    train_backend_cfg = script("evaluate").train_backend_cfg
 
     for ff in ("none", "oscillator", "slip"):
-        cfg = train_backend_cfg("go2_jump", {"feedforward": ff, "sim_dt": 0.002}, 3, True)
+        cfg = train_backend_cfg("go2_box_jump", {"feedforward": ff, "sim_dt": 0.002}, 3, True)
         assert cfg.control.feedforward == ff and cfg.sim.dt == 0.002 and cfg.env.num_envs == 3
+        assert not cfg.terrain.box_curriculum and cfg.rewards.late_stage_iteration == 0
+
+
+def test_the_eval_env_runs_the_policys_pd():
+    """play.py's and evaluate.py's env: the PD gains the policy trained with (a run's recorded model
+    facts, a bundle's), written into the model and the randomizer's nominal values."""
+    from legged_srl.envs import task_registry
+    from legged_srl.eval.rollout import eval_env_cfg, make_eval_env
+    from legged_srl.sim.model import model_facts
+
+    cfg, _ = task_registry.get_cfgs("go2_jump")
+    eval_env_cfg(cfg, 2, domain_rand=False)
+    env = make_eval_env("go2_jump", cfg, model_facts(task_registry.make_env("go2_jump", cfg).model, cfg), "mujoco", "cpu")
+    facts = model_facts(env.model, cfg)
+    other = {**facts, "kp": [2 * k for k in facts["kp"]], "kd": [3.0] * len(facts["kd"])}
+    env = make_eval_env("go2_jump", cfg, other, "mujoco", "cpu")
+    assert env.model.actuator_gainprm[:, 0].tolist() == other["kp"]
+    assert (-env.model.actuator_biasprm[:, 2]).tolist() == other["kd"]
+    assert env.dr.nom["actuator_gainprm"][:, 0].tolist() == other["kp"]
+    assert [m.actuator_gainprm[0, 0] for m in env.sim.models] == [other["kp"][0]] * 2
 
 
 def test_converged_iteration_needs_the_length_to_stay_above_950():
-    from legged_srl.utils.curves import converged_iteration
+    from legged_srl.eval.curves import converged_iteration
 
     assert converged_iteration([0, 1, 2, 3, 4], [500, 960, 940, 970, 990]) == 3
     assert converged_iteration([0, 1, 2], [960, 970, 900]) is None
@@ -60,11 +82,12 @@ def test_performance_table_trains_what_is_missing_then_reuses(tmp_path):
     assert (logs / "eval" / "go2_jump_sliponly_bundle" / "policy.onnx").is_file()
     for x in rows:
         assert all(0.0 <= s <= 1.0 for s in x["success"]) and len(x["success"]) == 1
-        assert len(x["jumps_per_episode"]) == 1 and x["jumps_per_episode"][0] >= 0.0
-        assert len(x["distance_per_jump"]) == 1
-        assert x["paper_success"] > 0.6
-        assert all(s is None or s > 0 for s in x["training_steps"])   # 2 iterations: "not reached"
+        assert len(x["jumps_per_episode"]) == 1 and len(x["distance_per_jump"]) == 1
+        assert x["training_steps"] == ([] if x["key"] == "sliponly" else [None])   # 2 iterations: not reached
     md = (out / "performance.md").read_text()
+    for x, line in zip(rows, md.splitlines()[2:]):   # the table prints the JSON's numbers, row by row
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        assert cells[3] == f"{x['success'][0]:.3f}" and cells[5] == f"{x['jumps_per_episode'][0]:.1f}", (x, line)
     assert "| SRL |" in md and "| 0.998 |" in md and "no training" in md and "distance per jump" in md
     assert all(line.count("|") == 8 for line in md.splitlines())   # 7 columns in every row
     # a second call takes the existing runs instead of training again
@@ -92,7 +115,7 @@ def test_box_landing_counts_only_robots_that_reach_the_top_and_stay_up():
 
     import numpy as np
 
-    from legged_srl.utils.metrics import EpisodeRecorder
+    from legged_srl.eval.metrics import EpisodeRecorder
 
     n = 3
     rec = EpisodeRecorder(n, 0.01, np.zeros((n, 2)), 30.0, 30.0)
@@ -112,7 +135,7 @@ def test_reward_by_state_shares_means_and_clipped_steps():
     before clipping and how often it was negative, on hand-made steps."""
     import numpy as np
 
-    from legged_srl.utils.metrics import RewardByState
+    from legged_srl.eval.metrics import RewardByState
 
     rs = RewardByState(["live", "velocity"])
     rs.update(np.array([1, 1, 2, 2]), np.array([[1.0, -1.5], [1.0, -0.5], [1.0, -0.2], [1.0, -0.4]]))
@@ -131,12 +154,12 @@ def test_training_steps_follow_a_run_through_its_resumes(tmp_path):
     import yaml
     from torch.utils.tensorboard import SummaryWriter
 
-    from legged_srl.utils.curves import resume_chain
-    from legged_srl.utils.table import run_steps
+    from legged_srl.eval.curves import resume_chain
+    from legged_srl.eval.table import run_steps
 
     # 10 envs x 2 steps per iteration; an episode is 0.04 s / 0.01 s = 4 steps = 2 iterations
     cfg = {"env": {"env": {"num_envs": 10, "episode_length_s": 0.04}, "control": {"control_dt": 0.01}},
-           "train": {"num_steps_per_env": 2}}
+           "train": {"runner": {"num_steps_per_env": 2}}}
     for case, resumed, expected in (("dip", [10, 20, 970, 940, 960, 990], 7), ("warmup", [10, 20, 970, 990], 2)):
         first, second = tmp_path / case / "2026-01-01_00-00-00_perf_srl_s0", tmp_path / case / "2026-01-01_01-00-00_perf_srl_s0"
         for d, lengths, src in ((first, [100, 600, 960], None),
@@ -161,8 +184,8 @@ def test_parallel_cpu_runs_split_the_cores(monkeypatch):
     torch and MujocoSim follow; one run alone, or a thread count given, is left as it is."""
     from legged_srl.sim import load_model
     from legged_srl.sim.mujoco_sim import MujocoSim
-    from legged_srl.utils.table import run_env
-    from legged_srl.utils.task_registry import task_registry
+    from legged_srl.envs import task_registry
+    from legged_srl.eval.table import run_env
 
     monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
     monkeypatch.setattr(os, "cpu_count", lambda: 8)
@@ -174,3 +197,22 @@ def test_parallel_cpu_runs_split_the_cores(monkeypatch):
     assert MujocoSim(model, 16, 4).nthread == 3
     monkeypatch.delenv("OMP_NUM_THREADS")
     assert MujocoSim(model, 16, 4).nthread == 8 and MujocoSim(model, 16, 4, nthread=2).nthread == 2
+
+
+def test_video_without_offscreen_opengl_is_one_line():
+    """No OSMesa (MUJOCO_GL=osmesa without the library, as on this project's CI machine): one line
+    naming what to install, and no stray traceback from the half-made GL context after it."""
+    probe = ("import mujoco, sys\n"
+             "from legged_srl.eval.video import VideoError, VideoRecorder\n"
+             "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><body name=\"b\"/></worldbody></mujoco>')\n"
+             "try:\n    VideoRecorder(m, 'b', 30)\nexcept VideoError as e:\n    sys.exit(str(e))\n")
+    import ctypes.util
+
+    if ctypes.util.find_library("OSMesa"):
+        import pytest
+
+        pytest.skip("OSMesa is installed here: the offscreen renderer starts")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, cwd=ROOT,
+                       env={**os.environ, "MUJOCO_GL": "osmesa", "PYOPENGL_PLATFORM": "osmesa"})
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 1 and len(err) == 1 and "no offscreen OpenGL with MUJOCO_GL=osmesa" in err[0], r.stderr

@@ -10,25 +10,22 @@ import onnxruntime as ort
 import pytest
 import torch
 
+from deploy import POLICIES_DIR
 from deploy.runtime import BundleError, SrlRuntime, load_metadata
-from legged_srl import obs as obs_decl
-from legged_srl.sim.model import model_facts
-from legged_srl.utils.export import export_bundle
-from legged_srl.utils.ppo import SrlRunner, rsl_rl_cfg
-from legged_srl.utils.task_registry import task_registry
+from legged_srl import observation as obs_decl
+from legged_srl.envs import task_registry
+from legged_srl.rl.export import export_bundle
+from legged_srl.rl.runner import SrlRunner, rsl_rl_cfg
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def make(task, n=4, servo=None, force_feedforward=0.0):
+def make(task, n=4):
     cfg, tcfg = task_registry.get_cfgs(task)
     cfg.env.num_envs = n
-    cfg.control.force_feedforward = force_feedforward
-    if servo:
-        cfg.control.attitude_servo, cfg.control.attitude_servo_states = servo
     cfg.domain_rand.enabled = False
     cfg.init_state.joint_noise = 0.0
-    env = task_registry.get_env_class(task)(cfg, sim_backend="mujoco", sim_device="cpu")
+    env = task_registry.make_env(task, cfg, sim_backend="mujoco", sim_device="cpu")
     runner = SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device="cpu")
     actor = runner.alg.get_policy()
     with torch.no_grad():   # a non-trivial normalizer, so the test sees it inside the ONNX file
@@ -74,7 +71,7 @@ def test_metadata_carries_the_facts(bundle):
 
 
 def test_bundle_actor_loads_back_for_fine_tuning(bundle):
-    from legged_srl.utils.export import load_bundle_actor
+    from legged_srl.rl.export import load_bundle_actor
 
     task, env, actor, out = bundle
     _, fresh = make(task)   # another actor, another random normalizer
@@ -105,87 +102,11 @@ def test_runtime_observation_equals_env(bundle):
         q, dq = env.q.double().numpy(), env.dq.double().numpy()
         rt.step(env.base_quat.double().numpy(), env.ang_vel_base.double().numpy(),
                 env.lin_vel_base.double().numpy(), q, dq)
-        ref = obs_decl.build(env._obs_values(), env.num_actions).numpy()
+        values = obs_decl.term_values(env.base_quat, env.lin_vel_base, env.ang_vel_base, env.q, env.dq, env.a_ff)
+        ref = obs_decl.build(values, env.num_actions).numpy()
         for t in obs_decl.declaration(env.num_actions):
             sl = slice(t["start"], t["start"] + t["size"])
             np.testing.assert_allclose(rt.last_obs[:, sl], ref[:, sl], atol=2e-4, rtol=0, err_msg=f"{t['name']} at step {k}")
-
-
-def test_attitude_servo_same_in_env_and_runtime(tmp_path):
-    """control.attitude_servo: the runtime adds to a_ff what the env adds, from the same state."""
-    from legged_srl.slip.feedforward import attitude_servo
-
-    env, actor = make("x02_jump", servo=({"ankle_pitch": [2.0, 0.05], "hip_pitch": [-0.5, 0.0]}, [-1, 0, 1]))
-    export_bundle(actor, env, "x02_jump", str(tmp_path))
-    meta = load_metadata(os.path.join(tmp_path, "policy.onnx"))
-    names = meta["joint_names"]
-    assert meta["attitude_servo"]["states"] == [-1, 0, 1]
-    assert [g for g, nm in zip(meta["attitude_servo"]["gains"], names) if "knee" in nm] == [[0.0, 0.0]] * 2
-    assert [g for g, nm in zip(meta["attitude_servo"]["gains"], names) if "ankle_pitch" in nm] == [[2.0, 0.05]] * 2
-    n = env.num_envs
-    env.reset_idx(torch.arange(n))
-    env._update_state()
-    rt = SrlRuntime(str(tmp_path), joint_names=list(env.cfg.asset.joint_names), num_robots=n)
-    rt.reset(None, com_x=env.sim.sensor("com_pos")[:, 0].double().numpy())
-    biggest = 0.0
-    for k in range(40):
-        state = [x.double().numpy() for x in (env.base_quat, env.ang_vel_base, env.lin_vel_base, env.q, env.dq)]
-        rt.step(*state)
-        env.step(torch.zeros(n, env.num_actions))
-        a_ff_rt = rt.last_obs[:, obs_decl.declaration(env.num_actions)[4]["start"]:][:, :env.num_actions] + state[3]
-        np.testing.assert_allclose(a_ff_rt, env.a_ff.double().numpy(), atol=2e-4, rtol=0, err_msg=f"step {k}")
-        off = attitude_servo(state[0], state[1], rt.ff.gen.state, *rt.servo)
-        biggest = max(biggest, float(np.abs(off).max()))
-    assert biggest > 1e-3   # the servo acted
-
-
-def test_force_feedforward_same_in_env_and_runtime(tmp_path):
-    """control.force_feedforward: the bundle carries the gain and the runtime's a_ff is the env's, the
-    push included (where the force term moves the targets)."""
-    env, actor = make("go2_jump", force_feedforward=1.0)
-    env.cfg.control.force_feedforward_states = [0, 1]
-    env.ff.force_states = [0, 1]
-    kp = env.model.actuator_gainprm[:, 0].copy()
-    env.use_pd_gains({**model_facts(env.model, env.cfg), "kp": list(1.5 * kp)})   # as play.py's trained gains do
-    np.testing.assert_allclose(env.ff._inv_kp.numpy(), 1 / (1.5 * kp[np.array(env.ff.index)]), rtol=1e-6)
-    export_bundle(actor, env, "go2_jump", str(tmp_path))
-    meta = load_metadata(os.path.join(tmp_path, "policy.onnx"))
-    assert meta["force_feedforward"] == 1.0 and meta["force_feedforward_states"] == [0, 1]
-    n = env.num_envs
-    env.reset_idx(torch.arange(n))
-    env._update_state()
-    rt = SrlRuntime(str(tmp_path), joint_names=list(env.cfg.asset.joint_names), num_robots=n)
-    rt.reset(None, com_x=env.sim.sensor("com_pos")[:, 0].double().numpy())
-    start = obs_decl.declaration(env.num_actions)[4]["start"]
-    biggest = 0.0
-    for k in range(90):
-        state = [x.double().numpy() for x in (env.base_quat, env.ang_vel_base, env.lin_vel_base, env.q, env.dq)]
-        rt.step(*state)
-        env.step(torch.zeros(n, env.num_actions))
-        a_ff_rt = rt.last_obs[:, start:start + env.num_actions] + state[3]
-        np.testing.assert_allclose(a_ff_rt, env.a_ff.double().numpy(), atol=2e-3, rtol=0, err_msg=f"step {k}")
-        t = rt.ff.gen.targets()
-        tau = rt.ff.leg_torques(t, rt.ff.ik.solve(rt.ff.foot_targets(t), clamp=True))
-        biggest = max(biggest, float(np.abs(tau).max()))
-    assert biggest > 5.0   # the push's torques (N m) moved the targets
-
-
-def test_attitude_servo_gains_and_states():
-    from legged_srl.slip.feedforward import attitude_servo, servo_gains
-
-    names = ["l_hip_pitch", "l_knee", "l_ankle_pitch"]
-    assert servo_gains(names, {}) is None
-    assert servo_gains(names, {"pitch": [1, 0], "ankle_pitch": [2, 0.1]}) == [[1, 0], [0, 0], [2, 0.1]]
-    gains = np.array(servo_gains(names, {"ankle_pitch": [2, 0.1]}))
-    half = np.sin(0.1 / 2)   # 0.1 rad of pitch about +y
-    quat = np.array([[np.cos(0.05), 0, half, 0]] * 3)
-    gyro = np.array([[0, 0.5, 0]] * 3)
-    state = np.array([1, 2, 0])
-    off = attitude_servo(quat, gyro, state, gains, [1, 0])
-    np.testing.assert_allclose(off[:, 2], [2 * 0.1 + 0.1 * 0.5, 0, 2 * 0.1 + 0.1 * 0.5], atol=1e-9)
-    assert not off[:, :2].any()
-    t = attitude_servo(*(torch.as_tensor(x) for x in (quat, gyro, state, gains)), [1, 0])
-    np.testing.assert_allclose(t.numpy(), off, atol=1e-12)
 
 
 def test_runtime_observation_noise_is_off_unless_asked(bundle):
@@ -229,12 +150,72 @@ def test_nan_sensor_input_goes_to_damping(bundle):
     target = rt.step([1, 0, 0, 0], [0, 0, 0], [0, 0, 0], q, dq)
     assert not rt.damping[0] and np.all(target >= rt.lower) and np.all(target <= rt.upper)
     dq[0] = 1.0
-    target = rt.step([1, 0, 0, 0], [float("nan"), 0, 0], [0, 0, 0], q, dq)
+    held = rt.step([1, 0, 0, 0], [float("nan"), 0, 0], [0, 0, 0], q, dq)
     assert rt.damping[0]
-    tau = rt.torques(target, q, dq)
+    np.testing.assert_array_equal(held, target)   # the last valid targets
+    tau = rt.torques(held, q, dq)
     np.testing.assert_allclose(tau, -rt.kd * dq)
     rt.reset()
     assert not rt.damping[0]
+
+
+@pytest.mark.parametrize("bad", [float("inf"), -float("inf"), float("nan"), 1e6])
+def test_a_bad_joint_reading_never_gives_an_absurd_target_or_torque(bundle, bad):
+    """A non-finite or out-of-range encoder reading switches to damping: the targets are the last
+    valid ones (or, with none yet, the measured angles where finite, the default pose where not),
+    within the joint ranges; the torques are finite damping torques within the limits."""
+    task, env, _, out = bundle
+    n = len(SrlRuntime(out).default)
+    for first in (True, False):
+        rt = SrlRuntime(out)
+        rt.reset()
+        q, dq = rt.default.copy(), np.zeros(n)
+        valid = None if first else rt.step([1, 0, 0, 0], [0, 0, 0], [0, 0, 0], q, dq)
+        q[2], dq[3] = bad, bad
+        target = rt.step([1, 0, 0, 0], [0, 0, 0], [0, 0, 0], q, dq)
+        assert rt.damping[0] and np.isfinite(target).all()
+        assert np.all(target >= rt.lower) and np.all(target <= rt.upper)
+        if valid is not None:
+            np.testing.assert_array_equal(target, valid)
+        else:
+            expect = np.clip(np.where(np.isfinite(q), q, rt.default), rt.lower, rt.upper)
+            np.testing.assert_allclose(target, expect)
+        tau = rt.torques(target, q, dq)
+        assert np.isfinite(tau).all() and np.all(np.abs(tau) <= rt.tau_max + 1e-12)
+        want = np.clip(-rt.kd[3] * bad, -rt.tau_max[3], rt.tau_max[3]) if np.isfinite(bad) else 0.0
+        assert tau[3] == pytest.approx(want)   # damping: -kd dq, 0 for a non-finite dq
+        np.testing.assert_allclose(np.delete(tau, 3), 0.0)   # every other joint at rest: no torque
+
+
+def test_inputs_of_the_wrong_size_are_a_bundle_error_naming_the_sizes(bundle):
+    task, env, _, out = bundle
+    rt = SrlRuntime(out, num_robots=2)
+    rt.reset()
+    n = len(rt.default)
+    good = [np.tile(x, (2, 1)) for x in ([1.0, 0, 0, 0], [0, 0, 0], [0, 0, 0], rt.default, np.zeros(n))]
+    rt.step(*good)
+    for i, (name, size) in enumerate((("imu_quat", 4), ("gyro", 3), ("lin_vel_base", 3), ("q", n), ("dq", n))):
+        bad = list(good)
+        bad[i] = good[i][:, :-1]
+        with pytest.raises(BundleError, match=rf"{name} has shape \(2, {size - 1}\); this runtime takes \(2, {size}\)"):
+            rt.step(*bad)
+    with pytest.raises(BundleError, match=r"q has shape \(3, "):
+        rt.step(*good[:3], np.tile(rt.default, (3, 1)), good[4])
+    with pytest.raises(BundleError, match="target has shape"):
+        rt.torques(np.zeros(n + 1), good[3][0], good[4][0])
+
+
+def test_a_bundle_of_an_older_format_is_refused_in_one_line(bundle, tmp_path):
+    task, env, _, out = bundle
+    model = onnx.load(os.path.join(out, "policy.onnx"))
+    for p in model.metadata_props:
+        if p.key == "legged_srl":
+            facts = json.loads(p.value)
+            facts["bundle_version"] = 1
+            p.value = json.dumps(facts)
+    onnx.save_model(model, str(tmp_path / "policy.onnx"))
+    with pytest.raises(BundleError, match="bundle format 1, this runtime reads 2; re-export it"):
+        SrlRuntime(str(tmp_path))
 
 
 RUNTIME_WITHOUT_TORCH = """
@@ -263,7 +244,7 @@ print("steps ok")
 def test_runtime_runs_without_torch_warp_or_rsl_rl(task):
     """deploy/ needs numpy and onnxruntime only: the runtime on a shipped bundle with torch, warp and
     rsl_rl made unimportable builds, steps the feedforward and the policy, and gives finite torques."""
-    r = subprocess.run([sys.executable, "-c", RUNTIME_WITHOUT_TORCH, os.path.join(ROOT, "deploy", "policies", task)],
+    r = subprocess.run([sys.executable, "-c", RUNTIME_WITHOUT_TORCH, os.path.join(POLICIES_DIR, task)],
                        cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "steps ok" in r.stdout, r.stderr[-2000:]
 
@@ -288,7 +269,7 @@ def test_yaml_has_same_facts(bundle):
     assert json.loads(json.dumps(y)) == json.loads(json.dumps(meta))
 
 
-SHIPPED = sorted(os.listdir(os.path.join(ROOT, "deploy", "policies")))
+SHIPPED = sorted(os.listdir(POLICIES_DIR))
 
 
 def test_the_two_main_tasks_have_shipped_bundles():
@@ -342,56 +323,17 @@ def test_sim2sim_runs_on_shipped_bundle(task, tmp_path):
     assert max(j["at_limit"] for j in per_joint.values()) <= max(m["episodes"]["torque_at_limit"]) + 1e-12
 
 
-def test_sim2sim_hold_attitude_shows_what_the_x02_policy_loses_to_pitch():
-    """--hold_attitude W (a diagnosis): with its trunk held level from outside the shipped X02
-    policy jumps further and tracks the SLIP's forward velocity closer than on its own, and the
-    table says the trunk was held."""
-    from legged_srl.utils.sim2sim import open_runtime, run_sim2sim, summarize
-
-    cfg = task_registry.get_cfgs("x02_jump")[0]
-    out = {}
-    for w in (0.0, 10.0):
-        rt = open_runtime(os.path.join(ROOT, "deploy", "policies", "x02_jump"), cfg, 4, 0)
-        out[w] = summarize(run_sim2sim(rt, cfg, 4, seconds=4.0, hold_attitude=w)[0])
-    assert out[10.0]["jump_distance_achieved"] > out[0.0]["jump_distance_achieved"] + 0.03, out
-    assert abs(out[10.0]["vel_track_err_pct"]) < abs(out[0.0]["vel_track_err_pct"]) - 10, out
-    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "x02_jump", "--episodes", "1",
-                        "--seconds", "1", "--hold_attitude", "10"], capture_output=True, text=True, timeout=300, cwd=ROOT)
-    assert r.returncode == 0 and "trunk held level from outside (W 10 rad/s)" in r.stdout, r.stderr[-1500:]
-
-
-def test_sim2sim_attitude_servo_lengthens_the_x02_jump():
-    """--attitude_servo ankle_pitch=2,0.05: the shipped X02 policy with an ankle servo on the trunk pitch in
-    the push jumps further than without (docs/experiments.md: -2.3 % against -28.7 % over 200 episodes);
-    a malformed or unmatched value is refused in one line."""
-    from legged_srl.utils.sim2sim import open_runtime, run_sim2sim, summarize
-
-    cfg = task_registry.get_cfgs("x02_jump")[0]
-    out = {}
-    for servo in (False, True):
-        rt = open_runtime(os.path.join(ROOT, "deploy", "policies", "x02_jump"), cfg, 8, 0)
-        assert rt.servo is None   # the shipped bundle predates the option
-        if servo:
-            rt.servo = (np.array([[2.0, 0.05] if "ankle_pitch" in n else [0.0, 0.0] for n in rt.meta["joint_names"]]), [1])
-        out[servo] = summarize(run_sim2sim(rt, cfg, 8, seconds=4.0)[0])
-    assert out[True]["jump_distance_achieved"] > out[False]["jump_distance_achieved"] + 0.02, out
-    for bad, says in (("ankle_pitch=2", "expected JOINT=KP,KD"), ("toe=1,0", "match no joint")):
-        r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "x02_jump", "--episodes", "1",
-                            "--attitude_servo", bad], capture_output=True, text=True, timeout=300, cwd=ROOT)
-        assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr[-1500:]
-
-
 @pytest.mark.parametrize("feedforward", ["none", "oscillator"])
 def test_sim2sim_runs_baseline_bundles_with_their_own_feedforward(feedforward, tmp_path):
     """An RL-only (feedforward none) or w/o-FSM (cosine oscillator) bundle runs in sim2sim with the
     feedforward it was trained with, which the bundle names."""
     from legged_srl.slip.oscillator import CosineOscillator
-    from legged_srl.utils.sim2sim import open_runtime, run_sim2sim
+    from legged_srl.eval.sim2sim import open_runtime, run_sim2sim
 
     cfg, tcfg = task_registry.get_cfgs("go2_jump")
     cfg.env.num_envs = 2
     cfg.control.feedforward = feedforward
-    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
+    env = task_registry.make_env("go2_jump", cfg, sim_backend="mujoco", sim_device="cpu")
     actor = SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device="cpu").alg.get_policy()
     out = str(tmp_path)
     export_bundle(actor, env, "go2_jump", out)

@@ -60,8 +60,14 @@ def test_sensors_present(robot_cfg):
     assert not m.dof_frictionloss.any()
     # no acceleration-stage sensor: it would add mj_rnePostConstraint to every physics step
     assert all(m.sensor_needstage[i] < int(mujoco.mjtStage.mjSTAGE_ACC) for i in range(m.nsensor))
-    for s in robot_cfg.asset.foot_sites:
-        assert m.site(s) is not None
+    # each foot site touches the ground at the default pose (the contact detection's reference)
+    from legged_srl.sim.model import foot_contact_heights
+
+    d = mujoco.MjData(m)
+    d.qpos[:] = default_qpos(m, robot_cfg)
+    mujoco.mj_forward(m, d)
+    z = np.array([d.site_xpos[m.site(s).id][2] for s in robot_cfg.asset.foot_sites])
+    np.testing.assert_allclose(z - foot_contact_heights(m, robot_cfg.asset.foot_sites), 0.0, atol=0.01)
 
 
 def test_stands_five_seconds_under_pd(robot_cfg):

@@ -3,9 +3,10 @@ import os
 import subprocess
 import sys
 
+from tests.conftest import script
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "scripts"))
-import plot_curves  # noqa: E402
+plot_curves = script("plot_curves")
 
 
 def write_run(d, steps):

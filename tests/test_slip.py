@@ -5,6 +5,7 @@ import pytest
 from legged_srl.slip import CosineOscillator, SlipFSM
 from legged_srl.slip.feedforward import make_feedforward
 from legged_srl.slip.fsm import FLIGHT, INIT, RECOVERY
+from tests.conftest import script
 
 DT = 0.01
 
@@ -173,22 +174,10 @@ def test_feedforward_stand_pose_is_default(robot_cfg, kind):
     np.testing.assert_allclose(a_t.numpy(), a_np, atol=1e-4)
 
 
-def _script(name):
-    """A module of scripts/ (its main(argv) is the command line)."""
-    import importlib
-    import os
-    import sys
-
-    scripts = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts")
-    if scripts not in sys.path:
-        sys.path.insert(0, scripts)
-    return importlib.import_module(name)
-
-
 def test_feedforward_check_reports_the_push(capsys):
     import re
 
-    feedforward_check = _script("feedforward_check")
+    feedforward_check = script("feedforward_check")
     assert feedforward_check.main(["--task", "go2_jump", "--steps", "72"]) == 0
     out = capsys.readouterr().out
     m = re.search(r"ground impulse x ([-+.\d]+) N s .* needs ([-+.\d]+)\), z ([-+.\d]+) N s", out)
@@ -197,27 +186,10 @@ def test_feedforward_check_reports_the_push(capsys):
     assert needed_x > 0 and impulse_z > 0   # the SLIP pushes forward; the ground carried the push
 
 
-def test_feedforward_check_holding_the_x02_trunk_level_turns_its_push_forward(capsys):
-    """With an ideal attitude controller (an outside torque on the trunk) the X02's feedforward alone
-    travels forward over its first jump and the trunk stays level; free, it pitches and goes backward."""
-    import re
-
-    feedforward_check = _script("feedforward_check")
-    moved = {}
-    for w in (0, 20):
-        assert feedforward_check.main(["--task", "x02_jump", "--steps", "110", "--hold_attitude", str(w)]) == 0
-        m = re.search(r"CoM moved ([-+.\d]+) m forward .* trunk pitch ([-+.\d]+) deg", capsys.readouterr().out)
-        moved[w] = (float(m.group(1)), float(m.group(2)))
-    assert abs(moved[20][1]) < 3 and abs(moved[0][1]) > 10
-    assert moved[20][0] > 0.05 and moved[20][0] > moved[0][0] + 0.1
-    with pytest.raises(SystemExit):
-        feedforward_check.main(["--task", "x02_jump", "--hold_attitude", "-1"])
-
-
 def test_slip_reference_and_feedforward_check_take_cfg(capsys):
     """--cfg as in train.py: the printed reference follows the override; one the SLIP cannot run
     (a command past its reach) is a one-line error, exit 2."""
-    feedforward_check, slip_reference = _script("feedforward_check"), _script("slip_reference")
+    feedforward_check, slip_reference = script("feedforward_check"), script("slip_reference")
 
     assert slip_reference.main(["--task", "go2_jump", "--cfg", "commands.jump_distance=[0.5,0.5]", "--seconds", "3"]) == 0
     rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.strip()[:1].isdigit()]
@@ -301,83 +273,3 @@ def test_flight_tuck_same_on_numpy_and_torch(robot_cfg):
         seen += int((np.asarray(fsms[0].state) == FLIGHT).sum())
         np.testing.assert_allclose(np.asarray(fsms[1].p_f, dtype=np.float64), fsms[0].p_f, atol=1e-5)
     assert seen > 0
-
-
-def test_force_feedforward_is_the_legs_jacobian_transpose(robot_cfg):
-    """control.force_feedforward: the joint torques it adds are -J^T f with MuJoCo's own foot Jacobian
-    at the IK angles (f: each leg's share of the SLIP's ground force), folded into a_ff as tau / kp, in
-    the states control.force_feedforward_states only (here every stance state); zero in flight and in
-    the states left out; numpy == torch; gain 0 is the paper's a_ff."""
-    import mujoco
-
-    from legged_srl.sim import default_qpos, load_model
-    from legged_srl.sim.model import joint_qpos_adr, model_facts
-    from legged_srl.slip.fsm import ACCEL
-
-    plain = make_feedforward(robot_cfg, 1, backend="numpy")
-    robot_cfg.control.force_feedforward = 1.0
-    assert robot_cfg.control.force_feedforward_states == [ACCEL]   # the default: the push
-    push_only = make_feedforward(robot_cfg, 1, backend="numpy")
-    robot_cfg.control.force_feedforward_states = [-1, 0, 1, 3, 4]
-    ff = make_feedforward(robot_cfg, 1, backend="numpy")
-    ff_t = make_feedforward(robot_cfg, 1, backend="torch")
-    model = load_model(robot_cfg)
-    kp = np.asarray(model_facts(model, robot_cfg)["kp"])
-    seen = set()
-    for _ in range(400):
-        t, a = ff.step(DT)
-        _, a0 = plain.step(DT)
-        _, a_t = ff_t.step(DT)
-        _, a_push = push_only.step(DT)
-        np.testing.assert_allclose(a_t.numpy(), a, atol=2e-3)
-        state = int(t.state[0])
-        np.testing.assert_allclose(a_push, a if state == ACCEL else a0, atol=1e-9)
-        if state in seen:
-            continue
-        seen.add(state)
-        q_ik = ff.ik.solve(ff.foot_targets(t), clamp=True)
-        tau = ff.leg_torques(t, q_ik)
-        if state == FLIGHT:
-            np.testing.assert_allclose(tau, 0, atol=1e-9)
-            np.testing.assert_allclose(a, a0, atol=1e-9)
-            continue
-        d = mujoco.MjData(model)
-        d.qpos[:] = default_qpos(model, robot_cfg)
-        d.qpos[3:7] = (1, 0, 0, 0)
-        qadr, dadr = joint_qpos_adr(model)
-        d.qpos[qadr] = a0[0]
-        mujoco.mj_forward(model, d)
-        force = ff.gen.force(t.state, t.com_pos, t.com_vel, t.foot_pos)[0]
-        f = np.array([force[0], 0.0, force[1]]) / len(robot_cfg.asset.foot_sites)
-        jac = np.zeros((3, model.nv))
-        for leg, site in enumerate(robot_cfg.asset.foot_sites):
-            mujoco.mj_jacSite(model, d, jac, None, model.site(site).id)
-            want = -(jac.T @ f)[dadr][ff.index[leg]]
-            np.testing.assert_allclose(tau[0, leg], want, atol=0.02 * np.abs(want).max() + 1e-6)
-            np.testing.assert_allclose((a - a0)[0, ff.index[leg]], want / kp[ff.index[leg]],
-                                       atol=0.02 * np.abs(want / kp[ff.index[leg]]).max() + 1e-6)
-        if state == ACCEL:
-            assert np.abs(tau).max() > 1.0   # the push loads the legs
-    assert {ACCEL, FLIGHT} <= seen
-    robot_cfg.control.feedforward = "oscillator"
-    with pytest.raises(ValueError, match="force_feedforward"):
-        make_feedforward(robot_cfg, 1, backend="numpy")
-
-
-def test_force_feedforward_turns_the_go2_push_forward(capsys):
-    """The joint PD alone lags the push: the Go2's feedforward gets no forward impulse from the ground
-    (python scripts/feedforward_check.py); with the SLIP's force through the legs' Jacobians it does,
-    on the flat jump and on the box's stiffer one."""
-    import re
-
-    feedforward_check = _script("feedforward_check")
-    got = {}
-    for task in ("go2_jump", "go2_box_jump"):
-        for gain in (0, 1):
-            assert feedforward_check.main(["--task", task, "--cfg", f"control.force_feedforward={gain}"]) == 0
-            out = capsys.readouterr().out
-            x = float(re.search(r"ground impulse x ([-+.\d]+) N s", out).group(1))
-            moved = float(re.search(r"CoM moved ([-+.\d]+) m forward", out).group(1))
-            got[task, gain] = (x, moved)
-        assert got[task, 0][0] < 0 < got[task, 1][0] - 3, got
-        assert got[task, 1][1] > got[task, 0][1] + 0.15, got

@@ -74,17 +74,21 @@ def test_interrupt_writes_checkpoint(inherited):
 
 @pytest.mark.parametrize("args,msg", [
     (["--task", "nope"], "unknown task 'nope'; accepted: go2_box_jump, go2_jump"),
-    (["--task", "go2_jump", "--num_envs", "0"], "must be > 0"),
+    (["--task", "go2_jump", "--num_envs", "0"], "must be a finite number > 0"),
     (["--task", "go2_jump", "--device", "tpu"], "--device 'tpu'"),
     (["--task", "go2_jump", "--disable_reward", "speed"], "reward terms are live"),
-    (["--task", "go2_jump", "--resume", "--experiment_name", "test_none_here"], "no runs to resume"),
+    (["--task", "go2_jump", "--resume", "--experiment_name", "test_none_here"], "no runs under"),
     (["--task", "go2_jump", "--cfg", "rewards.nope=1"], "rewards has no key 'nope'"),
-    (["--task", "go2_jump", "--cfg", "algorithm.learning_rate=fast"], "algorithm.learning_rate takes a number, not 'fast'"),
+    (["--task", "go2_jump", "--cfg", "algorithm.learning_rate=fast"], "takes a number, not 'fast'"),
+    (["--task", "go2_jump", "--cfg", "commands.jump_distance=[0.3,"], "'[0.3,' is not a YAML value"),
+    (["--task", "go2_jump", "--cfg", "sim.dt=[1,2]"], "'sim.dt=[1,2]': takes a number, not [1, 2]"),
+    (["--task", "go2_jump", "--cfg", "commands.jump_distance=0.3"], "takes a list of 2, like [0.3, 0.3], not 0.3"),
+    (["--task", "go2_jump", "--cfg", "commands.jump_distance=[a,b]"], "takes a list of 2 numbers"),
+    (["--task", "go2_jump", "--cfg", "domain_rand.enabled=2"], "takes true or false"),
     (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--cfg", "rewards.weights.speed=[1,1]"],
-     "rewards.weights names 'speed', but there is no such reward term; terms: ['body_pos', 'foot_pos', 'live'"),
-    (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--cfg", "rewards.weights.body_pos=1"],
-     "rewards.weights.body_pos is 1; expected [early, late] (two numbers)"),
-    (["--task", "go2_jump", "--cfg", "rewards.weights.body_pos.x=1"], "'weights' is a mapping"),
+     "rewards.weights names 'speed', but there is no such reward term; terms: ['foot_pos', 'live'"),
+    (["--task", "go2_jump", "--cfg", "rewards.weights.velocity=1"], "takes a list of 2, like [2.0, 2.0], not 1"),
+    (["--task", "go2_jump", "--cfg", "rewards.weights.velocity.x=1"], "'weights' is a mapping"),
     (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--cfg", "asset.scene=go2/nope.xml"],
      "asset.scene: no MJCF at"),
     (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--init_from", "deploy/policies/x02_jump"],
@@ -92,6 +96,7 @@ def test_interrupt_writes_checkpoint(inherited):
     (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--init_from", "no/such/bundle"],
      "no policy.onnx there"),
     (["--task", "go2_jump", "--resume", "--init_from", "deploy/policies/go2_jump"], "--resume and --init_from"),
+    (["--task", "go2_jump", "--resume", "--preset", "paper"], "--preset sets up a new run"),
     (["--task", "go2_jump", "--load_run", "some_run"], "--load_run/--checkpoint pick the checkpoint to continue: add --resume"),
     (["--task", "go2_jump", "--checkpoint", "50"], "--load_run/--checkpoint pick the checkpoint to continue: add --resume"),
 ])
@@ -102,10 +107,49 @@ def test_bad_input_one_line_exit_2(args, msg):
     assert len(err) == 1 and msg in err[0], r.stderr
 
 
+@pytest.mark.parametrize("script", ["train.py", "evaluate.py"])
+@pytest.mark.parametrize("logs", ["/proc/legged_srl_logs", "A_FILE/logs"])
+def test_a_logs_folder_that_cannot_be_made_is_a_one_line_error(script, logs, tmp_path):
+    """LEGGED_SRL_LOGS where no folder can be made (/proc, or a path through a regular file)."""
+    if logs.startswith("A_FILE"):
+        (tmp_path / "A_FILE").write_text("a file, not a folder")
+        logs = str(tmp_path / logs)
+    args = ["--task", "go2_jump", "--device", "cpu"] + (["--num_envs", "4", "--max_iterations", "1"]
+                                                         if script == "train.py" else ["--trials", "1"])
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", script), *args], capture_output=True, text=True,
+                       timeout=300, cwd=ROOT, env={**os.environ, "LEGGED_SRL_LOGS": logs})
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(err) == 1 and "cannot create the" in err[0] and "LEGGED_SRL_LOGS" in err[0], r.stderr
+
+
+@pytest.mark.parametrize("script,args,msg", [
+    ("play.py", ["--task", "go2_jump", "--steps", "-1"], "--steps: '-1' must be a finite number > 0"),
+    ("play.py", ["--task", "go2_jump", "--num_envs", "0"], "--num_envs: '0' must be a finite number > 0"),
+    ("sim2sim.py", ["--task", "go2_jump", "--seconds", "nan"], "--seconds: 'nan' must be a finite number > 0"),
+    ("sim2sim.py", ["--task", "go2_jump", "--physics_dt", "0.3"], "--physics_dt 0.3 must divide the bundle's control step"),
+    ("evaluate.py", ["--task", "go2_jump", "--device", "cuda"], "--device cuda: no CUDA GPU here; use --device cpu"),
+])
+def test_other_scripts_bad_input_one_line_exit_2(script, args, msg):
+    import torch
+
+    if "cuda" in args and torch.cuda.is_available():
+        pytest.skip("this machine has a GPU")
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", script), *args], capture_output=True, text=True,
+                       timeout=300, cwd=ROOT)
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(err) == 1 and msg in err[0], r.stderr
+
+
+def test_train_help_lists_the_tasks():
+    r = run("--help", timeout=120)
+    assert r.returncode == 0
+    assert all(t in r.stdout for t in ("x02_jump,", "x02_jump_random", "go2_jump,", "go2_jump_random", "go2_box_jump"))
+
+
 def test_cfg_reads_exponent_numbers():
     """YAML takes 1e-4 (no dot) for a string: --cfg makes it the number the key holds."""
-    from legged_srl.utils.cli import override
-    from legged_srl.utils.task_registry import task_registry
+    from legged_srl.config import override
+    from legged_srl.envs import task_registry
 
     _, tcfg = task_registry.get_cfgs("go2_jump")
     override(tcfg, "algorithm.learning_rate=1e-4")
@@ -133,8 +177,8 @@ def test_paper_preset_uses_the_papers_tables():
         cfg = yaml.safe_load(f)
     assert cfg["env"]["env"]["num_envs"] == 32
     t = cfg["train"]
-    assert t["num_steps_per_env"] * 32 == 20480 and t["algorithm"]["num_mini_batches"] == 10   # minibatch 2048
-    assert t["actor"]["hidden_dims"] == [512, 512, 512] and t["actor"]["activation"] == "relu"
+    assert t["runner"]["num_steps_per_env"] * 32 == 20480 and t["algorithm"]["num_mini_batches"] == 10   # minibatch 2048
+    assert t["policy"]["actor_hidden_dims"] == [512, 512, 512] and t["policy"]["activation"] == "relu"
     a = t["algorithm"]
     assert (a["gamma"], a["lam"], a["num_learning_epochs"], a["entropy_coef"], a["value_loss_coef"], a["clip_param"],
             a["learning_rate"]) == (0.995, 0.95, 3, 0.005, 1.0, 0.2, 3e-4)
@@ -154,23 +198,31 @@ def test_torchrun_two_ranks_on_the_cpu():
     assert "Total steps: 768" in r.stdout   # 2 iterations x 24 steps x 8 envs x 2 ranks
 
 
-def test_critic_warmup_freezes_the_actor_then_lets_it_learn():
-    """freeze_actor_for(1) (train.py --init_from's critic warm-up): the first PPO update moves the
-    critic only, at the warm-up's fixed learning rate; the next one the actor too, under the run's
-    own schedule (adaptive: from its floor)."""
-    import torch
-    from legged_srl.utils.ppo import ADAPTIVE_MIN_LR, CRITIC_WARMUP_LR, SrlRunner, rsl_rl_cfg
-    from legged_srl.utils.task_registry import task_registry
+def small_runner(lr=None, schedule=None):
+    from legged_srl.envs import task_registry
+    from legged_srl.rl.runner import SrlRunner, rsl_rl_cfg
 
     cfg, tcfg = task_registry.get_cfgs("go2_jump")
     cfg.env.num_envs = 4
-    env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
-    rcfg = rsl_rl_cfg(tcfg)
-    rcfg["num_steps_per_env"] = env.num_steps_per_env = 8
-    runner = SrlRunner(env, rcfg, log_dir=None, device="cpu")
+    tcfg.runner.num_steps_per_env = 8
+    if schedule:
+        tcfg.algorithm.schedule, tcfg.algorithm.learning_rate = schedule, lr
+    env = task_registry.make_env("go2_jump", cfg, sim_backend="mujoco", sim_device="cpu")
+    return SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device="cpu")
+
+
+def test_critic_warmup_freezes_the_actor_then_lets_it_learn():
+    """start_critic_warmup(1) (train.py --init_from's critic warm-up, a PPO subclass): the first PPO
+    update moves the critic only, at the warm-up's fixed learning rate; the next one the actor too,
+    under the run's own schedule (adaptive: from its floor)."""
+    import torch
+
+    from legged_srl.rl.runner import ADAPTIVE_MIN_LR, CRITIC_WARMUP_LR, SrlPPO
+
+    runner = small_runner()
     alg = runner.alg
-    assert alg.schedule == "adaptive"
-    runner.freeze_actor_for(1)
+    assert type(alg) is SrlPPO and alg.schedule == "adaptive"
+    alg.start_critic_warmup(1)
     assert (alg.schedule, alg.learning_rate, alg.optimizer.param_groups[0]["lr"]) == ("fixed", CRITIC_WARMUP_LR, CRITIC_WARMUP_LR)
     snap = lambda m: [q.detach().clone() for q in m.parameters()]  # noqa: E731
     moved = lambda a, b: any(not torch.equal(x, y) for x, y in zip(a, b))  # noqa: E731
@@ -183,28 +235,35 @@ def test_critic_warmup_freezes_the_actor_then_lets_it_learn():
     assert moved(actor1, snap(alg.actor))
 
 
+def test_the_runner_tells_the_env_its_iteration():
+    """The env's reward stage follows the runner's iteration (env.set_iteration), resumes included."""
+    runner = small_runner()
+    env = runner.env
+    env.cfg.rewards.late_stage_iteration = 2
+    runner.learn(2)   # iterations 0, 1
+    assert env._late is True   # told "2" after iteration 1
+    fresh = small_runner()
+    fresh.env.cfg.rewards.late_stage_iteration = 2
+    fresh.current_learning_iteration = 5   # as after loading a checkpoint
+    fresh.env.set_iteration(0)
+    assert fresh.env._late is False
+    fresh.learn(1)
+    assert fresh.env._late is True
+
+
 def test_resume_finishes_an_interrupted_critic_warmup_and_takes_the_given_fixed_rate(tmp_path):
     """A checkpoint written during the warm-up carries the updates left; --resume finishes them
     (actor still frozen) and then runs the run's fixed rate, not the optimizer's stored 1e-3."""
     import torch
-    from legged_srl.utils.ppo import CRITIC_WARMUP_LR, SrlRunner, rsl_rl_cfg
-    from legged_srl.utils.task_registry import task_registry
 
-    def runner(lr):
-        cfg, tcfg = task_registry.get_cfgs("go2_jump")
-        cfg.env.num_envs = 4
-        tcfg.algorithm.schedule, tcfg.algorithm.learning_rate = "fixed", lr
-        env = task_registry.get_env_class("go2_jump")(cfg, sim_backend="mujoco", sim_device="cpu")
-        rcfg = rsl_rl_cfg(tcfg)
-        rcfg["num_steps_per_env"] = env.num_steps_per_env = 8
-        return SrlRunner(env, rcfg, log_dir=None, device="cpu")
+    from legged_srl.rl.runner import CRITIC_WARMUP_LR
 
-    first = runner(1e-6)
-    first.freeze_actor_for(3)
+    first = small_runner(1e-6, "fixed")
+    first.alg.start_critic_warmup(3)
     first.learn(1)
     path = str(tmp_path / "model_0.pt")
     first.save(path)
-    resumed = runner(2e-6)
+    resumed = small_runner(2e-6, "fixed")
     resumed.load_checkpoint(path)
     alg = resumed.alg
     assert (alg.schedule, alg.optimizer.param_groups[0]["lr"]) == ("fixed", CRITIC_WARMUP_LR)
@@ -217,7 +276,7 @@ def test_resume_finishes_an_interrupted_critic_warmup_and_takes_the_given_fixed_
     # and a plain resume with a fixed schedule takes the rate it is given
     path = str(tmp_path / "model_1.pt")
     resumed.save(path)
-    again = runner(5e-6)
+    again = small_runner(5e-6, "fixed")
     again.load_checkpoint(path)
     assert again.alg.optimizer.param_groups[0]["lr"] == 5e-6
 
@@ -227,11 +286,12 @@ def test_episode_logger_fills_the_buffers_rsl_rl_would():
     iteration; the 100-episode buffers must hold what rsl_rl's per-step Logger puts there."""
     import torch
     from rsl_rl.utils.logger import Logger
-    from legged_srl.utils.ppo import EpisodeLogger
+    from legged_srl.rl.runner import EpisodeLogger
 
     cfg = {"algorithm": {}, "num_steps_per_env": 24}
-    ref, ours = (cls(log_dir=None, cfg=cfg, env_cfg={}, num_envs=50, is_distributed=False, gpu_world_size=1,
-                     gpu_global_rank=0, device="cpu") for cls in (Logger, EpisodeLogger))
+    kw = dict(log_dir=None, cfg=cfg, env_cfg={}, num_envs=50, is_distributed=False, gpu_world_size=1, gpu_global_rank=0,
+              device="cpu")
+    ref, ours = Logger(**kw), EpisodeLogger(None, **kw)
     ref.writer = ours.writer = object()   # both count episodes only while a writer exists
     gen = torch.Generator().manual_seed(0)
     for _ in range(5):
@@ -265,7 +325,7 @@ def test_play_exports_and_writes_figures_and_video(tmp_path):
     assert any(line.startswith("| all | 1.00 | +1.00 |") for line in table)   # the live reward, weight 1
     env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "osmesa")}
     r = subprocess.run(play + ["--video"], capture_output=True, text=True, timeout=300, cwd=ROOT, env=env)
-    probe = ("import imageio_ffmpeg, mujoco; from legged_srl.utils.video import VideoRecorder; "
+    probe = ("import imageio_ffmpeg, mujoco; from legged_srl.eval.video import VideoRecorder; "
              "VideoRecorder(mujoco.MjModel.from_xml_string('<mujoco><worldbody><body name=\"b\"/></worldbody></mujoco>'), 'b', 30)")
     can_render = subprocess.run([sys.executable, "-c", probe], capture_output=True, cwd=ROOT, env=env).returncode == 0
     if can_render:
@@ -278,32 +338,30 @@ def test_play_exports_and_writes_figures_and_video(tmp_path):
         assert n == 20 and first.shape == (360, 640, 3)
         assert abs(first - last).mean() > 0.5   # the robot moved
     else:
-        assert r.returncode == 2 and "--video:" in r.stderr and "Traceback" not in r.stderr, r.stderr[-2000:]
+        err = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and len(err) == 1 and "--video:" in err[0], r.stderr[-2000:]
 
 
 def test_play_runs_the_env_the_run_trained_in(tmp_path):
-    """A run trained with --cfg sim.dt=0.0025, --feedforward none and --disable_reward velocity (and no DR) is
-    rolled out and exported in that env: the bundle's sim_dt is the step the policy learned and its
-    feedforward "none" (an RL-only policy run with the task's SLIP feedforward added falls), not the
-    task defaults; --resume keeps them (and DR off) as well, but those the command line sets."""
+    """A run is its config.yaml: a run trained with --cfg sim.dt=0.0025, --feedforward none,
+    --disable_reward velocity, no DR and a softer push is rolled out and exported in that env (the
+    bundle carries the step the policy learned, feedforward "none" and the run's SLIP), play.py's
+    --cfg goes on top; --resume continues it whole, but for what its command line sets."""
     import yaml
 
     exp = "test_play_dt"
     r = run("--task", "go2_jump", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
             "--cfg", "sim.dt=0.0025", "--feedforward", "none", "--disable_reward", "velocity", "--no_domain_rand",
-            "--cfg", "control.attitude_servo={calf: [0.5, 0.0]}", "--cfg", "rewards.weights.body_pos=[0.5,0.5]")
+            "--cfg", "slip.stiffness=[2500,2800,2700,0,2500,2500]", "--cfg", "control.resync_touchdown=false")
     assert r.returncode == 0, r.stderr[-2000:]
     play = [sys.executable, os.path.join(ROOT, "scripts", "play.py"), "--task", "go2_jump", "--experiment_name", exp,
             "--num_envs", "2", "--steps", "5", "--device", "cpu", "--bundle", str(tmp_path / "bundle")]
     r = subprocess.run(play, capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]
-    assert "sim.dt = 0.0025 (task default 0.005)" in r.stdout
-    assert "control.feedforward = none (task default slip)" in r.stdout
-    assert "rewards.disabled = ['velocity'] (task default [])" in r.stdout
     facts = yaml.safe_load((tmp_path / "bundle" / "deploy.yaml").read_text())
     assert facts["sim_dt"] == 0.0025 and facts["control_dt"] == 0.01 and facts["feedforward"] == "none"
-    assert "control.attitude_servo = {'calf': [0.5, 0.0]} (task default {})" in r.stdout
-    assert [g for g, nm in zip(facts["attitude_servo"]["gains"], facts["joint_names"]) if "calf" in nm] == [[0.5, 0.0]] * 4
+    assert facts["slip"]["stiffness"][2] == 2700 and facts["resync_touchdown"] is False
+    assert "| live | orientation | sync | foot_pos |" in r.stdout   # velocity off, as trained
     # play.py --cfg: a value the run did not train with, over the run's own (the bundle carries it)
     r = subprocess.run(play + ["--cfg", "slip.flight_tuck=0.05", "--cfg", "sim.dt=0.002"], capture_output=True, text=True,
                        timeout=300, cwd=ROOT)
@@ -313,70 +371,38 @@ def test_play_runs_the_env_the_run_trained_in(tmp_path):
     r = subprocess.run(play + ["--cfg", "slip.tuck=0.05"], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 2 and "has no key 'tuck'" in r.stderr and "Traceback" not in r.stderr
     # --resume continues that env too, but for what the command line sets (here the physics step)
-    r = run("--task", "go2_jump", "--num_envs", "4", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
-            "--resume", "--cfg", "sim.dt=0.005", "--cfg", "rewards.weights.termination=[1,1]")
+    r = run("--task", "go2_jump", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
+            "--resume", "--cfg", "sim.dt=0.005", "--cfg", "rewards.weights.sync=[0.5,0.5]")
     assert r.returncode == 0, r.stderr[-2000:]
-    assert "control.feedforward = none (task default slip); resuming with it" in r.stdout
-    assert "rewards.disabled = ['velocity'] (task default []); resuming with it" in r.stdout
-    resumed = yaml.safe_load(open(os.path.join(runs(exp)[-1], "config.yaml")))["env"]
-    assert resumed["control"]["feedforward"] == "none" and resumed["rewards"]["disabled"] == ["velocity"]
-    assert resumed["sim"]["dt"] == 0.005 and resumed["domain_rand"]["enabled"] is False
-    assert "domain_rand.enabled = False (task default True); resuming with it" in r.stdout
-    # its reward weights too, with the one weight the command line adds
-    assert resumed["rewards"]["weights"]["body_pos"] == [0.5, 0.5] and resumed["rewards"]["weights"]["termination"] == [1, 1]
+    resumed = yaml.safe_load(open(os.path.join(runs(exp)[-1], "config.yaml")))
+    env = resumed["env"]
+    assert env["env"]["num_envs"] == 4 and env["control"]["feedforward"] == "none" and env["sim"]["dt"] == 0.005
+    assert env["domain_rand"]["enabled"] is False and env["slip"]["stiffness"][2] == 2700
+    assert env["rewards"]["weights"]["velocity"] == [0.0, 0.0] and env["rewards"]["weights"]["sync"] == [0.5, 0.5]
+    assert resumed["train"]["runner"]["max_iterations"] == 1 and resumed["resumed_from"].endswith("model_0.pt")
 
 
-def test_a_run_older_than_a_slip_parameter_rolls_out_and_resumes_without_it(capsys):
-    """slip.flight_tuck is a trained setting: a run's own value is kept, a run whose config predates the
-    parameter ran without it (0), a value given on the command line wins, no config changes nothing."""
-    from legged_srl.utils.config import trained_settings
-    from legged_srl.utils.task_registry import task_registry
+def test_a_run_config_restores_every_key_and_an_older_one_is_refused(tmp_path):
+    """load_run sets the task config to the run's whole (every key of every section); a config with a
+    key this version lacks (a run of an older version) or another task's is refused in one line."""
+    import yaml
 
-    def tuck(run_cfg, keep=()):
-        env_cfg, _ = task_registry.get_cfgs("go2_box_jump", None)
-        trained_settings(env_cfg, run_cfg, "rolling out", keep=keep)
-        return env_cfg.slip.flight_tuck
+    from legged_srl.config import class_to_dict
+    from legged_srl.envs import task_registry
+    from legged_srl.rl.checkpoints import load_run, write_run_config
 
-    default = tuck({})
-    assert default == 0.12
-    assert tuck({"env": {"slip": {"mass": 15.0}}}) == 0.0
-    assert "slip.flight_tuck = 0.0 (task default 0.12)" in capsys.readouterr().out
-    assert tuck({"env": {"slip": {"flight_tuck": 0.15}}}) == 0.15
-    assert tuck({"env": {"slip": {"mass": 15.0}}}, keep=("slip.flight_tuck",)) == default
-    env_cfg, _ = task_registry.get_cfgs("go2_box_jump", None)
-    assert env_cfg.slip.flight_tuck == default   # the task's config untouched by the calls above
-
-
-def test_every_control_and_slip_value_is_kept_by_rollouts_exports_and_resumes(capsys):
-    """The feedforward and control a policy trained against are made of the control and slip
-    sections: each key of both is a trained setting (a key added to either is one too), and a
-    run's own value, e.g. the touch-down re-sync switched off, replaces the task's."""
-    from legged_srl.envs.base.legged_robot_config import LeggedRobotCfg
-    from legged_srl.utils.config import trained_keys, trained_settings
-    from legged_srl.utils.task_registry import task_registry
-
-    env_cfg, _ = task_registry.get_cfgs("x02_jump", None)
-    for section in ("control", "slip"):
-        keys = {k for k in vars(getattr(LeggedRobotCfg, section)) if not k.startswith("_")}
-        assert keys == {k for s, k in trained_keys(env_cfg) if s == section}, section
-    assert env_cfg.control.resync_touchdown is True
-    trained_settings(env_cfg, {"env": {"control": {"resync_touchdown": False}, "slip": {"stiffness": [1, 2, 3, 0, 4, 5]},
-                                       "commands": {"jump_distance": [0.1, 0.3]}}}, "rolling out")
-    assert env_cfg.control.resync_touchdown is False and env_cfg.slip.stiffness == [1, 2, 3, 0, 4, 5]
-    assert list(env_cfg.commands.jump_distance) == [0.1, 0.3]
-    assert "control.resync_touchdown = False (task default True); rolling out with it" in capsys.readouterr().out
-
-
-def test_a_run_older_than_the_force_feedforward_rolls_out_without_it(capsys):
-    """control.force_feedforward: a run whose config predates the option ran without it (0), whatever
-    the task's default now; a run's own gain is kept."""
-    from legged_srl.utils.config import trained_settings
-    from legged_srl.utils.task_registry import task_registry
-
-    env_cfg, _ = task_registry.get_cfgs("go2_jump", None)
-    env_cfg.control.force_feedforward = 1.0   # a task that turns it on
-    trained_settings(env_cfg, {"env": {"control": {"resync_touchdown": True}}}, "rolling out")
-    assert env_cfg.control.force_feedforward == 0.0 and env_cfg.control.force_feedforward_states == [1]
-    assert "control.force_feedforward = 0.0 (task default 1.0)" in capsys.readouterr().out
-    trained_settings(env_cfg, {"env": {"control": {"force_feedforward": 0.5}}}, "rolling out")
-    assert env_cfg.control.force_feedforward == 0.5
+    env_cfg, train_cfg = task_registry.get_cfgs("go2_box_jump")
+    env_cfg.slip.flight_tuck, env_cfg.terrain.box_levels, env_cfg.rewards.k_y = 0.07, 5, 3.0
+    train_cfg.algorithm.gamma, train_cfg.policy.actor_hidden_dims = 0.9, [64, 64]
+    write_run_config(str(tmp_path), "go2_box_jump", env_cfg, train_cfg, model_facts={"kp": [1.0]})
+    fresh_env, fresh_train = task_registry.get_cfgs("go2_box_jump")
+    load_run(str(tmp_path), "go2_box_jump", fresh_env, fresh_train)
+    assert yaml.safe_load(yaml.safe_dump(class_to_dict(fresh_env))) == yaml.safe_load(yaml.safe_dump(class_to_dict(env_cfg)))
+    assert fresh_train.algorithm.gamma == 0.9 and fresh_train.policy.actor_hidden_dims == [64, 64]
+    with pytest.raises(ValueError, match="the run is of task 'go2_box_jump', not 'go2_jump'"):
+        load_run(str(tmp_path), "go2_jump", *task_registry.get_cfgs("go2_jump"))
+    saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    saved["env"]["assist"] = {"attitude_w": 0.0}
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(saved))
+    with pytest.raises(ValueError, match="has assist, which this version's config does not: a run of an older legged_srl"):
+        load_run(str(tmp_path), "go2_box_jump", *task_registry.get_cfgs("go2_box_jump"))

@@ -1,6 +1,8 @@
 """Offscreen video of one world of an env with MuJoCo's renderer: EGL on a GPU machine, OSMesa on a
 CPU machine (``MUJOCO_GL``; choose it with ``choose_gl()`` before mujoco is imported)."""
+import gc
 import os
+import sys
 
 import numpy as np
 
@@ -27,17 +29,26 @@ class VideoRecorder:
     def __init__(self, model, body, fps, width=WIDTH, height=HEIGHT):
         import mujoco
 
+        gl, error = os.environ.get("MUJOCO_GL", "glfw"), None
+        # a GL context that failed to start complains from its __del__ when freed: keep that quiet
+        hook, sys.unraisablehook = sys.unraisablehook, lambda _: None
+        try:
+            try:
+                self.renderer = mujoco.Renderer(model, height, width)
+            except Exception as e:  # noqa: BLE001  (each GL backend fails with its own error type)
+                error = (f"--video: no offscreen OpenGL with MUJOCO_GL={gl} ({type(e).__name__}); on a CPU machine "
+                         "install OSMesa (apt-get install libosmesa6), on a GPU machine use MUJOCO_GL=egl")
+            gc.collect()
+        finally:
+            sys.unraisablehook = hook
+        if error:
+            raise VideoError(error)
         try:
             import imageio.v2 as imageio
         except ImportError:
+            self.renderer.close()
             raise VideoError("--video: writing MP4 needs imageio and imageio-ffmpeg: pip install -e '.[video]'")
         self._imageio = imageio
-        gl = os.environ.get("MUJOCO_GL", "glfw")
-        try:
-            self.renderer = mujoco.Renderer(model, height, width)
-        except Exception as e:  # noqa: BLE001  (each GL backend fails with its own error type)
-            raise VideoError(f"--video: no offscreen OpenGL with MUJOCO_GL={gl} ({type(e).__name__}); on a CPU "
-                             "machine install OSMesa (apt-get install libosmesa6), on a GPU machine use MUJOCO_GL=egl")
         self.model, self.data, self.fps = model, mujoco.MjData(model), float(fps)
         self.cam = mujoco.MjvCamera()
         self.cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING

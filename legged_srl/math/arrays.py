@@ -52,9 +52,6 @@ class Arrays:
     def zeros(self, *shape, dtype=None):
         return self.xp.zeros(shape, **self._kw(dtype))
 
-    def full(self, shape, value, dtype=None):
-        return self.xp.full(shape, value, **self._kw(dtype))
-
     def asarray(self, x, dtype=None):
         if self.xp is np:
             return np.asarray(x, dtype=dtype or self.dtype)

@@ -6,12 +6,12 @@ import os
 
 import torch
 
+from deploy.runtime import BUNDLE_VERSION, META_KEY, load_metadata
+
 from .. import observation
 from ..config import class_to_dict, plain
 from ..sim.model import model_facts
 
-BUNDLE_VERSION = 2   # 2: no attitude servo or force feedforward keys; every SLIP parameter present
-META_KEY = "legged_srl"
 
 
 class _Policy(torch.nn.Module):
@@ -109,8 +109,6 @@ def load_bundle_actor(actor, env, task, bundle_dir):
     since), else the run's ``policy.init_noise_std``."""
     import onnx
     from onnx import numpy_helper
-
-    from deploy.runtime import load_metadata
 
     path = os.path.join(bundle_dir, "policy.onnx")
     if not os.path.isfile(path):
