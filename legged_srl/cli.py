@@ -21,7 +21,7 @@ def add_legged_gym_args(parser, task_default="x02_jump"):
 
     parser.add_argument("--task", default=task_default, help=f"task name: {', '.join(task_registry.names())}")
     parser.add_argument("--num_envs", type=positive(int), help="number of parallel environments")
-    parser.add_argument("--seed", type=int, help="random seed")
+    parser.add_argument("--seed", type=positive(int, zero=True), help="random seed")
     parser.add_argument("--max_iterations", type=positive(int), help="PPO iterations to run")
     parser.add_argument("--resume", action="store_true", help="resume from a checkpoint of --load_run")
     parser.add_argument("--load_run", default="-1", help="run folder under logs/<experiment>/ (-1: latest)")
@@ -70,8 +70,21 @@ def writable_dir(path, parser, what="logs"):
     try:
         os.makedirs(path, exist_ok=True)
     except OSError as e:
-        parser.error(f"cannot create the {what} folder {path} ({e.strerror or type(e).__name__}); "
-                     "set LEGGED_SRL_LOGS to a writable folder")
+        hint = "; set LEGGED_SRL_LOGS to a writable folder" if what == "logs" else ""
+        parser.error(f"cannot create the {what} folder {path} ({e.strerror or type(e).__name__}){hint}")
+    return path
+
+
+def writable_file(path, parser, flag):
+    """``path`` if a file can be written there (its folder exists and is writable), else the parser's
+    one-line error: checked before the work whose result goes there."""
+    existed = os.path.exists(path)
+    try:
+        open(path, "a").close()
+    except OSError as e:
+        parser.error(f"{flag} {path}: cannot write a file there ({e.strerror or type(e).__name__})")
+    if not existed:
+        os.remove(path)
     return path
 
 

@@ -16,7 +16,7 @@ import platform
 import sys
 import time
 
-from legged_srl.cli import ArgumentParser, add_cfg_arg, apply_overrides, device_of, positive
+from legged_srl.cli import ArgumentParser, add_cfg_arg, apply_overrides, device_of, positive, writable_file
 from legged_srl.envs import task_registry
 
 
@@ -148,6 +148,8 @@ def main(argv=None):
     p.add_argument("--json", help="write the results to this file")
     add_cfg_arg(p, help="override a task or PPO config value, as in train.py (e.g. sim.njmax=48)")
     args = p.parse_args(argv)
+    if args.json:
+        writable_file(args.json, p, "--json")
     import torch
 
     try:
@@ -182,7 +184,10 @@ def main(argv=None):
                 row = {"task": task, "sim": sim, "num_envs": n,
                        "physics_steps_per_s": physics_rate(env, args.seconds),
                        "env_steps_per_s": env_rate(env, args.seconds)}
-                runner = make_runner(env, train_cfg) if args.ppo_iterations else None
+                try:   # a PPO value rsl_rl refuses (--cfg)
+                    runner = make_runner(env, train_cfg) if args.ppo_iterations else None
+                except ValueError as e:
+                    p.error(str(e))
                 row["ppo_env_steps_per_s"] = ppo_rate(runner, args.ppo_iterations) if runner else None
                 if runner and args.breakdown:
                     row["ppo_iteration_ms"] = ppo_breakdown(runner, args.ppo_iterations)

@@ -73,7 +73,7 @@ def main(argv=None):
     p.add_argument("--no_domain_rand", action="store_true")
     p.add_argument("--sim", choices=("auto", "warp", "mujoco"), default="auto", help="training backend")
     p.add_argument("--device")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=positive(int, zero=True), default=0)
     p.add_argument("--out", help="output folder (default logs/eval/<task>_<date_time>)")
     p.add_argument("--table", choices=("performance",), help="reproduce a paper table instead")
     p.add_argument("--robot", choices=("go2", "x02"), default="go2", help="with --table")
@@ -100,7 +100,7 @@ def main(argv=None):
     from legged_srl.eval.sim2sim import open_runtime, run_sim2sim
 
     out = writable_dir(args.out or os.path.join(LOGS_DIR, "eval", f"{args.task}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}"), p,
-                       "output")
+                       "--out" if args.out else "logs")
     bundle = args.bundle or os.path.join(POLICIES_DIR, args.task)
     if args.load_run:
         from legged_srl.eval.table import export_run
@@ -150,7 +150,7 @@ def performance(p, args, device):
     task = ROBOT_TASKS[args.robot]
     _, train_cfg = task_registry.get_cfgs(task)
     out = writable_dir(args.out or os.path.join(LOGS_DIR, "eval", f"performance_{args.robot}_{datetime.datetime.now():%Y-%m-%d_%H-%M-%S}"),
-                       p, "output")
+                       p, "--out" if args.out else "logs")
     try:
         rows, md = performance_table(os.path.join(LOGS_DIR, train_cfg.runner.experiment_name), args.robot,
                                      args.seeds, args.max_iterations or train_cfg.runner.max_iterations,

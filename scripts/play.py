@@ -16,7 +16,7 @@ import os
 import sys
 
 from legged_srl import LOGS_DIR
-from legged_srl.cli import ArgumentParser, add_cfg_arg, add_legged_gym_args, apply_overrides, device_of, positive
+from legged_srl.cli import ArgumentParser, add_cfg_arg, add_legged_gym_args, apply_overrides, device_of, positive, writable_dir
 from legged_srl.envs import task_registry
 
 
@@ -58,8 +58,10 @@ def main(argv=None):
     eval_env_cfg(env_cfg, args.num_envs or 16, domain_rand=not args.no_domain_rand)
     apply_overrides(env_cfg, train_cfg, args.cfg, p)
     env = make_eval_env(args.task, env_cfg, run["model_facts"], args.sim, device, parser=p)
-    runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=None, device=device)
+    if args.bundle:
+        writable_dir(args.bundle, p, "--bundle")
     try:
+        runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=None, device=device)
         runner.load_checkpoint(path)
     except ValueError as e:
         p.error(str(e))

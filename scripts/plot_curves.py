@@ -10,7 +10,7 @@ apex and distance per jump, each against the PPO iteration.
 import os
 import sys
 
-from legged_srl.cli import ArgumentParser
+from legged_srl.cli import ArgumentParser, writable_file
 from legged_srl.eval.curves import CONVERGED_LENGTH, EPISODE_LENGTH, read_run
 
 PANELS = [(EPISODE_LENGTH, "mean episode length"), ("Train/mean_reward", "mean reward"),
@@ -32,6 +32,7 @@ def main(argv=None):
         groups.append((name, dirs.split(",")))
     if not groups:
         p.error("give run directories or --label NAME=DIR")
+    writable_file(args.out, p, "--out")
     try:
         data = [(name, read_run(dirs, [tag for tag, _ in PANELS])) for name, dirs in groups]
     except ValueError as e:

@@ -11,7 +11,7 @@ import json
 import os
 import sys
 
-from legged_srl.cli import ArgumentParser, positive
+from legged_srl.cli import ArgumentParser, positive, writable_file
 from legged_srl.envs import task_registry
 
 
@@ -24,7 +24,7 @@ def main(argv=None):
     p.add_argument("--episodes", type=positive(int), default=10)
     p.add_argument("--seconds", type=positive(float), default=10.0)
     p.add_argument("--no_domain_rand", action="store_true")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=positive(int, zero=True), default=0)
     p.add_argument("--physics_dt", type=positive(float), default=0.001,
                    help="physics step (s); 0.001 = PD at 1 kHz as on the robot, 0.005 = the training step")
     p.add_argument("--obs_noise", type=positive(float, zero=True), default=0.0, metavar="LEVEL",
@@ -33,6 +33,8 @@ def main(argv=None):
     p.add_argument("--json", help="write per-episode metrics and the summary here")
     args = p.parse_args(argv)
     env_cfg, _ = task_registry.get_cfgs(args.task, p)
+    if args.json:
+        writable_file(args.json, p, "--json")
     bundle = args.bundle or os.path.join(POLICIES_DIR, args.task)
 
     from legged_srl.eval.metrics import summarize, table
@@ -53,14 +55,11 @@ def main(argv=None):
     print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s, plain MuJoCo "
                    f"{round(1.0 / args.physics_dt)} Hz, DR {dr}{noise}"))
     if args.json:
-        try:
-            with open(args.json, "w") as f:
-                json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand,
-                           "obs_noise": args.obs_noise, "summary": s,
-                           "episodes": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in m.items()
-                                        if not isinstance(v, dict)}}, f, indent=1)
-        except OSError as e:
-            p.error(f"--json {args.json}: {e.strerror}")
+        with open(args.json, "w") as f:
+            json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand,
+                       "obs_noise": args.obs_noise, "summary": s,
+                       "episodes": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in m.items()
+                                    if not isinstance(v, dict)}}, f, indent=1)
     return 0
 
 

@@ -103,15 +103,20 @@ def main(argv=None):
     apply_overrides(env_cfg, train_cfg, args.cfg, parser)
     torch.manual_seed(train_cfg.seed + rank)
 
+    log_root = os.path.join(LOGS_DIR, train_cfg.runner.experiment_name)
+    if rank == 0:
+        writable_dir(log_root, parser)   # before the set-up, which can take minutes on a GPU
     t0 = time.time()
     # a config the env refuses (a reward term, a weight, a scene) is a one-line error
     env = task_registry.make_env(args.task, env_cfg, parser, sim_backend=args.sim, sim_device=device,
                                  seed=train_cfg.seed + rank)
     stamp = datetime.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
     run = stamp + (f"_{train_cfg.runner.run_name}" if train_cfg.runner.run_name else "")
-    log_root = os.path.join(LOGS_DIR, train_cfg.runner.experiment_name)
-    log_dir = writable_dir(os.path.join(log_root, run), parser) if rank == 0 else None
-    runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=log_dir, device=device)
+    log_dir = os.path.join(log_root, run) if rank == 0 else None
+    try:   # a PPO value rsl_rl refuses (an activation, a count) is a one-line error too
+        runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=log_dir, device=device)
+    except ValueError as e:
+        parser.error(str(e))
     if resume_path:
         try:
             runner.load_checkpoint(resume_path)

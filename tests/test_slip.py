@@ -194,9 +194,9 @@ def test_slip_reference_and_feedforward_check_take_cfg(capsys):
     assert slip_reference.main(["--task", "go2_jump", "--cfg", "commands.jump_distance=[0.5,0.5]", "--seconds", "3"]) == 0
     rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.strip()[:1].isdigit()]
     assert rows and all(abs(float(r[1]) - 0.5) < 1e-9 and abs(float(r[2]) - 0.5) < 0.02 for r in rows), rows
-    for script in (slip_reference, feedforward_check):
+    for tool in (slip_reference, feedforward_check):
         with pytest.raises(SystemExit) as e:
-            script.main(["--task", "go2_jump", "--cfg", "commands.jump_distance=[5,5]"])
+            tool.main(["--task", "go2_jump", "--cfg", "commands.jump_distance=[5,5]"])
         assert e.value.code == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "exceeds this SLIP's reach" in err[0], err

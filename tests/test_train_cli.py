@@ -406,3 +406,25 @@ def test_a_run_config_restores_every_key_and_an_older_one_is_refused(tmp_path):
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(saved))
     with pytest.raises(ValueError, match="has assist, which this version's config does not: a run of an older legged_srl"):
         load_run(str(tmp_path), "go2_box_jump", *task_registry.get_cfgs("go2_box_jump"))
+
+
+@pytest.mark.parametrize("script,args,msg", [
+    ("train.py", ["--cfg", "policy.activation=foo"], "Invalid activation function 'foo'"),
+    ("train.py", ["--cfg", "algorithm.num_mini_batches=0"], "algorithm.num_mini_batches must be a whole number >= 1"),
+    ("train.py", ["--cfg", "env.episode_length_s=0"], "must be at least one control step"),
+    ("train.py", ["--cfg", "asset.foot_sites=[a,b,c,d]"], "asset.foot_sites ['a', 'b', 'c', 'd'] are not sites"),
+    ("benchmark.py", ["--sim", "mujoco", "--json", "/proc/no/x.json"], "--json /proc/no/x.json: cannot write a file there"),
+    ("benchmark.py", ["--sim", "mujoco", "--cfg", "policy.activation=foo", "--seconds", "0.01"], "Invalid activation"),
+    ("sim2sim.py", ["--seed", "-1"], "--seed: '-1' must be a finite number >= 0"),
+    ("sim2sim.py", ["--json", "/proc/no/x.json"], "cannot write a file there"),
+])
+def test_bad_values_found_by_a_sweep_are_one_line_errors(script, args, msg):
+    """Values that reached rsl_rl, MuJoCo or the file system before being checked."""
+    base = {"train.py": ["--device", "cpu", "--num_envs", "2", "--max_iterations", "1"],
+            "benchmark.py": ["--device", "cpu", "--num_envs", "2", "--ppo_iterations", "1"],
+            "sim2sim.py": ["--episodes", "1", "--seconds", "0.05"]}[script]
+    base = ["--task", "go2_jump", *base]
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", script), *base, *args], capture_output=True,
+                       text=True, timeout=300, cwd=ROOT)
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(err) == 1 and msg in err[0], r.stderr

@@ -17,8 +17,14 @@ ADAPTIVE_MIN_LR = 1e-5   # rsl_rl's adaptive schedule never goes below it (PPO.u
 
 
 def rsl_rl_cfg(train_cfg):
-    """The dict OnPolicyRunner takes, from a LeggedRobotCfgPPO."""
+    """The dict OnPolicyRunner takes, from a LeggedRobotCfgPPO; ValueError (one line) for counts rsl_rl
+    would fail on mid-run."""
     pol, alg, run = class_to_dict(train_cfg.policy), class_to_dict(train_cfg.algorithm), class_to_dict(train_cfg.runner)
+    for section, key in (("runner", "num_steps_per_env"), ("runner", "save_interval"), ("runner", "max_iterations"),
+                         ("algorithm", "num_learning_epochs"), ("algorithm", "num_mini_batches")):
+        v = getattr(getattr(train_cfg, section), key)
+        if not (isinstance(v, int) and v >= 1):
+            raise ValueError(f"{section}.{key} must be a whole number >= 1, got {v!r}")
     model = lambda dims: {"class_name": "MLPModel", "hidden_dims": list(dims),  # noqa: E731
                           "activation": pol["activation"], "obs_normalization": True}
     actor = model(pol["actor_hidden_dims"])

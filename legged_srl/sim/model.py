@@ -82,6 +82,10 @@ def set_pd_gains(model, facts):
 def foot_contact_heights(model, foot_sites):
     """Per foot site: its height above the ground when the foot rests on it (sphere radius, or 0
     for a sole site)."""
+    sites = [model.site(i).name for i in range(model.nsite)]
+    missing = [name for name in foot_sites if name not in sites]
+    if missing:
+        raise ValueError(f"asset.foot_sites {missing} are not sites of the model; its sites: {sites}")
     out = []
     for name in foot_sites:
         body = model.site_bodyid[model.site(name).id]

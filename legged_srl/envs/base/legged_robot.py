@@ -51,6 +51,8 @@ class LeggedRobot(VecEnv):
         if cfg.env.num_actions not in (None, self.num_actions):
             raise ValueError(f"env.num_actions {cfg.env.num_actions} != the model's {self.num_actions} actuators")
         self.max_episode_length = int(round(cfg.env.episode_length_s / self.dt))
+        if self.max_episode_length < 1:
+            raise ValueError(f"env.episode_length_s {cfg.env.episode_length_s} must be at least one control step ({self.dt} s)")
         n, dev = self.num_envs, self.device
         self.gen = torch.Generator(device=dev).manual_seed(int(seed))
 
