@@ -74,8 +74,7 @@ def train_many(task, jobs, max_iterations, num_envs, device, parallel, log=print
 
 def run_env(device, parallel):
     """The environment of one of ``parallel`` CPU runs at once: the cores split between them
-    (OMP_NUM_THREADS, which torch and MujocoSim follow); two X02 runs on two cores, each with two
-    threads of each, took over ten times as long per iteration as one alone."""
+    (OMP_NUM_THREADS, which torch and MujocoSim follow), as oversubscribed threads slow each run tenfold."""
     env = dict(os.environ)
     if parallel > 1 and str(device or "cpu") == "cpu" and "OMP_NUM_THREADS" not in env:
         env["OMP_NUM_THREADS"] = str(max(1, (os.cpu_count() or 1) // parallel))
@@ -117,10 +116,8 @@ def run_steps(run_dir):
     """(env steps until the mean episode length stays > 950, None: not reached; env steps trained),
     from the run's log and those of the runs it was resumed from, read once.
 
-    Each --resume sitting starts its episodes at random lengths (init_at_random_ep_len) while the
-    runner counts them from 0, so its first episodes log as short ones: the mean episode length
-    drops to ~0 for one episode's worth of iterations after every resume (an X02 run at 970 read 10).
-    Those iterations are left out of the criterion; a fresh run's are below 950 anyway."""
+    Each --resume sitting starts its episodes at random lengths while the runner counts them from 0,
+    so its first episode's worth of iterations logs short episodes: those are left out of the criterion."""
     per_iter, warmup = _steps_cfg(run_dir)
     starts = []
     it, length = read_run(resume_chain(run_dir), require=False, starts=starts)[EPISODE_LENGTH]

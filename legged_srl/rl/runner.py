@@ -54,15 +54,11 @@ def set_learning_rate(alg, schedule, lr):
 
 
 class SrlPPO(PPO):
-    """rsl_rl's PPO with a critic warm-up for a policy started from a bundle (train.py --init_from).
-
-    The next ``critic_warmup_left`` updates train the critic alone: the actor's parameters are put
-    back after each, so the policy keeps acting as it did while its fresh critic learns its values
-    (and Adam's moments settle meanwhile, so the first real update does not jolt every weight by the
-    learning rate). Those updates run at the fixed ``critic_lr``: the adaptive schedule would read the
-    KL of actor steps that are undone and sit at its 1e-5 floor, where a fresh critic takes hundreds
-    of updates to fit. After them the run's own schedule applies: a fixed one at its learning rate,
-    the adaptive one from its floor (where it climbs while the actor's KL allows)."""
+    """rsl_rl's PPO with a critic warm-up for a policy started from a bundle (train.py --init_from):
+    the next ``critic_warmup_left`` updates train the fresh critic alone (the actor put back after
+    each, while Adam's moments settle) at the fixed ``critic_lr``, since the adaptive schedule would
+    read the KL of undone actor steps and sit at its floor. Then the run's own schedule applies: a
+    fixed one at its rate, the adaptive one from its floor."""
 
     critic_warmup_left = 0
 

@@ -81,9 +81,7 @@ class LeggedRobotCfg(BaseConfig):
                    "sync": (0.0, 1.0), "foot_pos": (1.0, 1.0)}
         # documented switch: the late-stage weights apply from this PPO iteration on
         late_stage_iteration = 300
-        # legged_gym's convention: a negative total per step is clipped at 0. Without it the penalties
-        # outweigh the live reward once episodes get long and PPO learns to fall early (seen on an H100:
-        # mean episode length 875 -> 640 as the per-step total went negative).
+        # legged_gym's convention: a negative total per step is clipped at 0, else PPO learns to fall early
         only_positive_rewards = True
         sync_pairs = []                 # (joint, joint, sign): r_syn compares q_a with sign * q_b
 

@@ -45,8 +45,7 @@ class Go2JumpCfg(LeggedRobotCfg):
 
     class rewards(LeggedRobotCfg.rewards):
         k_p, k_y, k_r = 0.02, 2.0, 0.02  # paper: quadruped
-        # velocity weight 2 in both stages (paper: 0.5 / 1). On an H100 with the paper's weights the Go2
-        # held > 950 but hopped 0.06 m per jump; with 2 it jumps 0.22-0.27 m for the 0.3 m command.
+        # velocity weight 2 in both stages (paper: 0.5 / 1): with the paper's the Go2 hops 0.06 m (docs/experiments.md)
         weights = {**LeggedRobotCfg.rewards.weights, "velocity": (2.0, 2.0)}
         # FL vs FR and RL vs RR, hip abduction mirrored
         sync_pairs = [(f"{a}_{j}", f"{b}_{j}", -1.0 if j == "hip" else 1.0)
@@ -76,33 +75,23 @@ class Go2BoxJumpCfg(Go2JumpCfg):
         scene = "go2/scene_box.xml"
 
     class terrain(Go2JumpCfg.terrain):
-        # far enough that the pronking reference's front feet, which leave the ground 0.18 m ahead of
-        # the CoM, rise past the box top before they reach the face, and near enough that one jump
-        # carries the rear feet onto it (python scripts/slip_reference.py --task go2_box_jump: every
-        # level's clearance and landing). At 0.25 m the reference's own front feet went into the face
-        # from level 3 (0.15 m) up, a 0.08 m tuck or none, and its rear feet landed short of it up to
-        # there: an H100 run's curriculum stalled at 0.17-0.18 m.
+        # the reference's front feet clear the face and one jump carries its rear feet onto the box
+        # at every level (python scripts/slip_reference.py --task go2_box_jump)
         box_front_x = 0.4
         box_height = 0.35
-        # the default preset's runs stopped jumping in front of the full box (apex 0.005 m at
-        # iteration 468, one H100): start flush with the floor and raise the box as worlds land on it.
+        # on the full box from the start the policy learns to stand in front of it
         box_curriculum = True
-        # and the reference with it: level 0 a long flat jump (push 3000 N/m, 0.65 m: the rear feet
-        # land past the face), the box SLIP below at the top
+        # and the reference with it: level 0 a long flat jump, the box SLIP below at the top
         start_push_stiffness = 3000.0
         start_distance = 0.65
 
     class commands(Go2JumpCfg.commands):
-        # the flat-ground distance of the box SLIP below (lean 0.022 m); cut short by the box, its
-        # flight carries the rear feet 0.08 m past the face
+        # the flat-ground distance of the box SLIP below: cut short by the box, it lands past the face
         jump_distance = (0.85, 0.85)
 
     class slip(Go2JumpCfg.slip):
-        # a harder push: the CoM rises past box height + stand height (apex 0.50 m over the stand
-        # height on flat ground) and comes down on extended legs
+        # a harder push: the CoM rises past box height + stand height and comes down on extended legs
         stiffness = [2500.0, 2800.0, 5900.0, 0.0, 2500.0, 2500.0]
-        # the feet drawn up 12 cm at the apex so that the front feet clear the face (5 cm at the top
-        # level). The go2_jump policy, run on go2_jump's SLIP over a 0.1 m box 0.25 m ahead, tripped on
-        # the face with its front feet (32 envs x 999 steps, CPU: 103 falls; 42 with a 0.08 m tuck)
+        # the feet drawn up 12 cm at the apex so that the front feet clear the face
         flight_tuck = 0.12
 

@@ -46,9 +46,7 @@ class X02JumpCfg(LeggedRobotCfg):
 
     class rewards(LeggedRobotCfg.rewards):
         k_p, k_y, k_r = 0.1, 0.5, 0.1   # paper: biped
-        # velocity weight 2 in both stages (paper: 0.5 / 1), as for the Go2. On an H100 (sim2sim, 200
-        # episodes, DR): paper weights, iteration 502: distance 0.040 m per 0.2 m jump, velocity error
-        # -68 %; weight 2, iteration 1608: 0.082 m, -58 %. The shipped x02 bundles use this.
+        # velocity weight 2 in both stages (paper: 0.5 / 1), as for the Go2: the X02 jumps twice as far (docs/experiments.md)
         weights = {**LeggedRobotCfg.rewards.weights, "velocity": (2.0, 2.0)}
         # left vs right, roll and yaw mirrored
         sync_pairs = [(f"left_{j}", f"right_{j}", -1.0 if j in ("hip_yaw", "hip_roll") else 1.0) for j in LEG_JOINTS]
