@@ -3,16 +3,30 @@
     python scripts/sim2sim.py --task go2_jump                     # the shipped bundle deploy/policies/go2_jump
     python scripts/sim2sim.py --task x02_jump --bundle logs/x02_jump/RUN/exported --episodes 200
     python scripts/sim2sim.py --task go2_jump --no_domain_rand --json out.json
+    python scripts/sim2sim.py --task go2_jump --joint_damping 2.0 --latency_ms 10   # conditions outside training
 
 Physics at 1 kHz (float64, PD inside), policy at 100 Hz, 10 s episodes, domain randomization on
 unless --no_domain_rand. Exit code 2 with a one-line reason when the bundle does not fit the robot.
 """
+import argparse
 import json
 import os
 import sys
 
 from legged_srl.cli import ArgumentParser, positive, writable_file
 from legged_srl.envs import task_registry
+
+
+def per_joint(text):
+    """A joint parameter: a number >= 0 (absolute) or xS (S times the model's own)."""
+    scaled = text.startswith("x")
+    try:
+        v = float(text[1:] if scaled else text)
+    except ValueError:
+        v = float("nan")
+    if not v >= 0 or v == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number >= 0 or xS (S times the model's value), e.g. 2.0 or x5")
+    return f"x{v:g}" if scaled else v
 
 
 def main(argv=None):
@@ -31,7 +45,24 @@ def main(argv=None):
                    help="add the training's observation noise times LEVEL (1: as in training; default 0, as a "
                         "robot's runtime)")
     p.add_argument("--json", help="write per-episode metrics and the summary here")
+    stress = p.add_argument_group("conditions outside training (on top of the DR, which they need on)")
+    stress.add_argument("--joint_damping", type=per_joint, metavar="V|xS", help="joint damping, N m s/rad")
+    stress.add_argument("--joint_frictionloss", type=per_joint, metavar="V|xS", help="joint dry friction, N m")
+    stress.add_argument("--joint_armature", type=per_joint, metavar="V|xS", help="rotor armature, kg m^2")
+    stress.add_argument("--latency_ms", type=positive(float, zero=True), help="action latency, a multiple of the control step")
+    stress.add_argument("--push_vel", type=positive(float, zero=True), help="push speed up to this, m/s")
+    stress.add_argument("--push_interval", type=positive(float), metavar="S", help="a push every S seconds")
+    stress.add_argument("--ground_friction", type=positive(float), help="ground friction coefficient")
+    stress.add_argument("--mass_scale", type=positive(float), help="trunk mass times this")
+    stress.add_argument("--joint_noise", type=positive(float, zero=True), default=0.0, metavar="RAD",
+                        help="uniform noise of this half-width on each joint encoder reading")
     args = p.parse_args(argv)
+    from legged_srl.eval.sim2sim import Conditions
+
+    conditions = Conditions(args.joint_damping, args.joint_frictionloss, args.joint_armature, args.latency_ms,
+                            args.push_vel, args.push_interval, args.ground_friction, args.mass_scale, args.joint_noise)
+    if args.no_domain_rand and conditions.title():
+        p.error(f"{conditions.title()}: these set rows of the domain randomization; drop --no_domain_rand")
     env_cfg, _ = task_registry.get_cfgs(args.task, p)
     if args.json:
         writable_file(args.json, p, "--json")
@@ -46,18 +77,19 @@ def main(argv=None):
         if runtime.meta["task"] != args.task:
             print(f"note: bundle was trained on {runtime.meta['task']!r}, running it on {args.task!r}")
         m, _ = run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed,
-                           physics_dt=args.physics_dt)
+                           physics_dt=args.physics_dt, conditions=conditions)
     except ValueError as e:
         p.error(str(e))
     s = summarize(m)
     dr = "off" if args.no_domain_rand else "on"
     noise = f", obs noise x{args.obs_noise:g}" if args.obs_noise else ""
+    noise += f", {conditions.title()}" if conditions.title() else ""
     print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s, plain MuJoCo "
                    f"{round(1.0 / args.physics_dt)} Hz, DR {dr}{noise}"))
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand,
-                       "obs_noise": args.obs_noise, "summary": s,
+                       "obs_noise": args.obs_noise, "conditions": vars(conditions), "summary": s,
                        "episodes": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in m.items()
                                     if not isinstance(v, dict)}}, f, indent=1)
     return 0

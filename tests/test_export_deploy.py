@@ -343,3 +343,43 @@ def test_sim2sim_runs_baseline_bundles_with_their_own_feedforward(feedforward, t
     assert isinstance(runtime.ff.gen, CosineOscillator) == (feedforward == "oscillator")
     metrics, _ = run_sim2sim(runtime, cfg, 2, 0.5, False, 0)
     assert len(metrics["success"]) == 2 and np.isfinite(metrics["body_pos_err_mean"]).all()
+
+
+def test_sim2sim_conditions_set_the_dr_rows_and_the_model():
+    """sim2sim's conditions outside training: an absolute joint value becomes that DR row fixed, xS
+    scales the model's own (the row off), latency in ms becomes control steps (a multiple, or
+    refused), and the rest set their DR rows."""
+    import copy
+
+    from legged_srl.eval.sim2sim import Conditions
+    from legged_srl.sim import load_model
+    from legged_srl.sim.model import joint_qpos_adr
+
+    cfg = task_registry.get_cfgs("go2_jump")[0]
+    model = load_model(cfg)
+    _, dofs = joint_qpos_adr(model)
+    base = model.body(cfg.asset.base_body).id
+    dr = copy.copy(cfg.domain_rand)
+    Conditions(joint_damping=2.0, joint_armature="x3", latency_ms=20, push_vel=0.8, push_interval_s=2.0,
+               ground_friction=0.4, mass_scale=1.2).apply(dr, model, base, dofs, 0.01)
+    assert dr.joint_damping == (2.0, 2.0) and dr.joint_armature is None and dr.action_latency_steps == (2, 2)
+    np.testing.assert_allclose(model.dof_armature[dofs], 3 * load_model(cfg).dof_armature[dofs])
+    assert (dr.push_vel_xy, dr.push_interval_s, dr.friction) == (0.8, 2.0, (0.4, 0.4))
+    assert dr.base_mass_delta_kg[0] == dr.base_mass_delta_kg[1] == pytest.approx(0.2 * model.body_mass[base])
+    assert cfg.domain_rand.joint_damping is None   # the task's own config untouched
+    with pytest.raises(ValueError, match="must be a multiple of the bundle's control step"):
+        Conditions(latency_ms=15).apply(copy.copy(cfg.domain_rand), model, base, dofs, 0.01)
+
+
+def test_sim2sim_runs_under_conditions_and_says_which(tmp_path):
+    out = tmp_path / "m.json"
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "go2_jump", "--episodes", "2",
+                        "--seconds", "0.5", "--joint_damping", "2", "--latency_ms", "20", "--joint_noise", "0.01",
+                        "--json", str(out)], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-1500:]
+    assert "joint damping 2 N m s/rad, action latency 20 ms, encoder noise 0.01 rad" in r.stdout.splitlines()[0]
+    m = json.loads(out.read_text())
+    assert m["conditions"]["joint_damping"] == 2.0 and m["conditions"]["latency_ms"] == 20.0
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "go2_jump",
+                        "--joint_damping", "x5", "--no_domain_rand"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 2 and "drop --no_domain_rand" in r.stderr and "Traceback" not in r.stderr

@@ -71,6 +71,17 @@ def test_subset_reset_leaves_others(robot_cfg, backend):
     assert (com[:, 2] - robot_cfg.init_state.base_height).abs().max() < 0.1
 
 
+# ranges covering real Go2 actuators (the rows' defaults keep the model's own)
+ACTUATOR_ROWS = {"joint_damping": (0.0, 2.5), "joint_frictionloss": (0.0, 0.3), "joint_armature": (0.005, 0.02),
+                 "action_latency_steps": (0, 2)}
+
+
+def with_actuator_rows(cfg):
+    for k, v in ACTUATOR_ROWS.items():
+        setattr(cfg.domain_rand, k, v)
+    return cfg
+
+
 def make_dr(cfg, sim, seed=0):
     base = sim.model.body(cfg.asset.base_body).id
     return DomainRandomizer(cfg.domain_rand, sim, base, cfg.control.control_dt, seed=seed)
@@ -101,11 +112,12 @@ def test_dr_same_on_both_backends(robot_cfg):
     import warp as wp
 
     m = load_model(robot_cfg)
+    with_actuator_rows(robot_cfg)
     a, b = MujocoSim(m, 8, DEC), WarpSim(m, 8, DEC, device="cpu")
     for s in (a, b):
         make_dr(robot_cfg, s, seed=5).sample(all_worlds(8))
-    for name in ("body_mass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
-                 "actuator_biasprm", "actuator_forcerange"):
+    for name in ("body_mass", "body_subtreemass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
+                 "actuator_biasprm", "actuator_forcerange", "dof_damping", "dof_frictionloss", "dof_armature"):
         cpu = np.stack([getattr(mm, name) for mm in a.models])
         gpu = wp.to_torch(getattr(b.m, name)).numpy().reshape(cpu.shape)
         np.testing.assert_allclose(gpu, cpu, rtol=1e-5, atol=1e-6, err_msg=name)
@@ -201,3 +213,127 @@ def test_overflow_warns_with_sizes(robot_cfg):
         msg = sim.check_overflow()
     assert msg is not None and "naconmax" in msg and "raise nconmax" in msg
     assert any("overflow" in str(x.message) for x in w)
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "warp"])
+def test_com_sensors_are_the_mass_weighted_bodies_after_each_dr_draw(robot_cfg, backend):
+    """After a DR draw (base mass, CoM offset) the subtree CoM sensors equal the mass-weighted
+    positions and velocities of the robot's bodies in each world; both engines divide by
+    body_subtreemass, which the mass row must move with body_mass (a true 1 m/s read 1.2 m/s)."""
+    import mujoco
+    import warp as wp
+
+    m = load_model(robot_cfg)
+    n = 6
+    sim = MujocoSim(m, n, DEC) if backend == "mujoco" else WarpSim(m, n, DEC, device="cpu")
+    dr = make_dr(robot_cfg, sim, seed=3)
+    base = m.body(robot_cfg.asset.base_body).id
+    subtree = [b for b in range(m.nbody) if b == base or base in _ancestors(m, b)]
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(2):   # two draws: the second moves from the first's values, not the nominal model's
+        dr.sample(all_worlds(n))
+        assert dr.mass_delta.abs().max() > 1.0
+        q = torch.tensor(default_qpos(m, robot_cfg), dtype=torch.float32).repeat(n, 1)
+        v = (torch.rand(n, m.nv, generator=gen) * 2 - 1).float()
+        sim.reset(all_worlds(n), q, v)
+        field = (lambda name: np.stack([getattr(mm, name) for mm in sim.models])) if backend == "mujoco" else \
+            (lambda name: wp.to_torch(getattr(sim.m, name)).numpy().reshape((n,) + getattr(m, name).shape))
+        masses, ipos = field("body_mass"), field("body_ipos")
+        ref = load_model(robot_cfg)   # a fresh model: its own, unrandomized body_subtreemass
+        d = mujoco.MjData(ref)
+        vel6 = np.zeros(6)
+        for i in range(n):
+            ref.body_mass[:], ref.body_ipos[:] = masses[i], ipos[i]
+            d.qpos[:], d.qvel[:] = sim.qpos[i].double().numpy(), sim.qvel[i].double().numpy()
+            mujoco.mj_forward(ref, d)
+            w = masses[i][subtree]
+            com = (w[:, None] * d.xipos[subtree]).sum(0) / w.sum()
+            lin = []
+            for b in subtree:
+                mujoco.mj_objectVelocity(ref, d, mujoco.mjtObj.mjOBJ_BODY, b, vel6, 0)
+                lin.append(vel6[3:].copy())
+            com_vel = (w[:, None] * np.array(lin)).sum(0) / w.sum()
+            np.testing.assert_allclose(sim.sensor("com_pos")[i].double().numpy(), com, atol=1e-6, rtol=0)
+            np.testing.assert_allclose(sim.sensor("com_vel")[i].double().numpy(), com_vel, atol=1e-5, rtol=0)
+
+
+def _ancestors(m, b):
+    out = []
+    while b:
+        b = int(m.body_parentid[b])
+        out.append(b)
+    return out
+
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "warp"])
+def test_actuator_rows_sample_in_range_vary_per_world_and_reach_the_model(robot_cfg, backend):
+    """Joint damping, friction loss and armature (ours, beyond the paper's table): drawn per world
+    within their ranges for every actuated joint, written into that world's dofs; the free joint's
+    dofs keep the model's values; a row set to None keeps the model's own."""
+    import warp as wp
+
+    m = load_model(robot_cfg)
+    n = 32
+    sim = MujocoSim(m, n, DEC) if backend == "mujoco" else WarpSim(m, n, DEC, device="cpu")
+    dr = make_dr(with_actuator_rows(robot_cfg), sim)
+    dr.sample(all_worlds(n))
+    _, dadr = joint_qpos_adr(m)
+    c = robot_cfg.domain_rand
+    for k in ("damping", "frictionloss", "armature"):
+        lo, hi = getattr(c, f"joint_{k}")
+        v = dr.joint[k]
+        assert v.shape == (n, m.nu) and v.min() >= lo and v.max() <= hi, k
+        assert v.std() > 0.1 * (hi - lo) / np.sqrt(12), f"{k} does not vary across worlds"
+        field = np.stack([getattr(mm, f"dof_{k}") for mm in sim.models]) if backend == "mujoco" else \
+            wp.to_torch(getattr(sim.m, f"dof_{k}")).numpy()
+        np.testing.assert_allclose(field[:, dadr], v.numpy(), rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(field[:, :6], np.broadcast_to(getattr(m, f"dof_{k}")[:6], (n, 6)), atol=1e-9)
+    robot_cfg.domain_rand.joint_damping = None
+    dr = make_dr(robot_cfg, sim)
+    dr.sample(all_worlds(n))
+    np.testing.assert_allclose(dr.joint["damping"].numpy(), np.broadcast_to(m.dof_damping[dadr], (n, m.nu)), rtol=1e-6)
+
+
+def test_more_joint_damping_slows_the_joint_response(robot_cfg):
+    """A step in one knee's target: the world whose joints have twice the PD's kd as damping moves
+    that knee less in the first 50 ms than the one with none."""
+    m = load_model(robot_cfg)
+    sim = MujocoSim(m, 2, DEC)
+    dr = make_dr(robot_cfg, sim)
+    knee = robot_cfg.asset.joint_names.index(robot_cfg.ik.joints[0][1])
+    dr.joint["damping"][:] = torch.tensor([[0.0], [2 * float(-m.actuator_biasprm[knee, 2])]])
+    dr._write(all_worlds(2))
+    q0 = stand(robot_cfg, sim, 0.3)
+    qadr, _ = joint_qpos_adr(m)
+    before = sim.qpos[:, qadr[knee]].clone()
+    ctrl = q0[:, qadr].clone()
+    ctrl[:, knee] += 0.3 * np.sign(float(ctrl[0, knee]) or 1.0)
+    for _ in range(5):
+        sim.set_ctrl(ctrl)
+        sim.step()
+    moved = (sim.qpos[:, qadr[knee]] - before).abs()
+    assert moved[0] > 0.01 and moved[1] < 0.9 * moved[0], moved
+
+
+def test_action_latency_applies_each_target_the_drawn_steps_late(robot_cfg):
+    """action_latency_steps: each world applies the target of d control steps ago (d drawn per world
+    from the row's range), its rest pose before it has any; a reset starts the history again."""
+    m = load_model(robot_cfg)
+    sim = MujocoSim(m, 16, DEC)
+    dr = make_dr(with_actuator_rows(robot_cfg), sim)
+    rest = torch.zeros(m.nu)
+    dr.sample(all_worlds(16))
+    assert set(dr.delay.tolist()) == {0, 1, 2}
+    sent = [torch.full((16, m.nu), float(k + 1)) for k in range(5)]
+    applied = [dr.delayed(t) for t in sent]
+    for k in range(5):
+        for i, d in enumerate(dr.delay.tolist()):
+            want = sent[k - d][i] if k >= d else rest
+            assert torch.equal(applied[k][i], want), (k, i, d)
+    again = torch.zeros(16, dtype=torch.bool)
+    again[0] = True
+    dr.delay[0] = 2
+    dr.sample(again)
+    dr.delay[0] = 2   # (the draw may change it; the history is what a reset restarts)
+    assert torch.equal(dr.delayed(sent[0])[0], rest)

@@ -6,7 +6,9 @@ bundle's control rate (100 Hz). The runtime sees only
 sensor-like inputs: the IMU's orientation and gyro, a base-velocity estimate (the IMU velocimeter),
 joint encoders. Domain randomization (the training table) is on or off.
 """
+import copy
 import os
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -24,6 +26,55 @@ from .metrics import EpisodeRecorder
 PHYSICS_DT = 0.001
 
 
+@dataclass
+class Conditions:
+    """Conditions outside training (scripts/sim2sim.py's flags), on top of the task's DR; None: the
+    DR's own row. joint_*: a number (N m s/rad, N m, kg m^2 on every actuated joint) or "xS" (S times
+    the model's own value); latency in ms, a multiple of the bundle's control step."""
+    joint_damping: object = None
+    joint_frictionloss: object = None
+    joint_armature: object = None
+    latency_ms: float = None
+    push_vel: float = None
+    push_interval_s: float = None
+    ground_friction: float = None
+    mass_scale: float = None
+    joint_noise: float = 0.0   # rad, half-width of uniform noise on each joint encoder reading
+
+    def apply(self, dr_cfg, model, base, dofs, control_dt):
+        """Set ``dr_cfg`` (a copy of the task's) and ``model`` to these conditions."""
+        for k in ("damping", "frictionloss", "armature"):
+            v = getattr(self, f"joint_{k}")
+            if isinstance(v, str):   # "xS": the model's own values scaled, the DR row off
+                getattr(model, f"dof_{k}")[dofs] *= float(v[1:])
+                setattr(dr_cfg, f"joint_{k}", None)
+            elif v is not None:
+                setattr(dr_cfg, f"joint_{k}", (float(v), float(v)))
+        if self.latency_ms is not None:
+            steps = self.latency_ms / 1e3 / control_dt
+            if abs(steps - round(steps)) > 1e-6:
+                raise ValueError(f"--latency_ms {self.latency_ms:g} must be a multiple of the bundle's control step "
+                                 f"({control_dt * 1e3:g} ms)")
+            dr_cfg.action_latency_steps = (int(round(steps)), int(round(steps)))
+        if self.push_vel is not None:
+            dr_cfg.push_vel_xy = self.push_vel
+        if self.push_interval_s is not None:
+            dr_cfg.push_interval_s = self.push_interval_s
+        if self.ground_friction is not None:
+            dr_cfg.friction = (self.ground_friction, self.ground_friction)
+        if self.mass_scale is not None:
+            delta = (self.mass_scale - 1.0) * float(model.body_mass[base])
+            dr_cfg.base_mass_delta_kg = (delta, delta)
+
+    def title(self):
+        labels = {"joint_damping": ("joint damping", "N m s/rad"), "joint_frictionloss": ("joint friction loss", "N m"),
+                  "joint_armature": ("armature", "kg m^2"), "latency_ms": ("action latency", "ms"),
+                  "push_vel": ("pushes up to", "m/s"), "push_interval_s": ("a push every", "s"),
+                  "ground_friction": ("ground friction", ""), "mass_scale": ("trunk mass x", ""),
+                  "joint_noise": ("encoder noise", "rad")}
+        return ", ".join(f"{labels[k][0]} {v:g} {labels[k][1]}".strip() if not isinstance(v, str) else
+                         f"{labels[k][0]} {v} the model's" for k, v in vars(self).items() if v not in (None, 0.0))
+
 def open_runtime(bundle, cfg, num_robots, seed=0):
     """The deploy runtime for a bundle on this task's model: the bundle present, robot and joints
     checked (BundleError)."""
@@ -36,8 +87,11 @@ def open_runtime(bundle, cfg, num_robots, seed=0):
     return SrlRuntime(bundle, joint_names=names, robot=cfg.asset.scene.split("/")[0], num_robots=num_robots, seed=seed)
 
 
-def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None, physics_dt=PHYSICS_DT):
-    """Roll out ``episodes`` robots in parallel; return (per-episode metrics, recorder with a trace)."""
+def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None, physics_dt=PHYSICS_DT,
+                conditions=None):
+    """Roll out ``episodes`` robots in parallel; return (per-episode metrics, recorder with a trace).
+    conditions: ``Conditions`` outside training, on top of the DR (which they need on)."""
+    conditions = conditions or Conditions()
     model = load_model(cfg)
     model.opt.timestep = physics_dt
     set_pd_gains(model, runtime.meta)  # the robot runs the bundle's own PD
@@ -45,15 +99,17 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
     if decimation < 1 or abs(decimation * physics_dt - runtime.dt) > 1e-9:
         raise ValueError(f"--physics_dt {physics_dt:g} must divide the bundle's control step {runtime.dt:g} s")
     n = episodes
+    dr_cfg = copy.copy(cfg.domain_rand)
+    dr_cfg.enabled = bool(domain_rand)
+    q0 = torch.as_tensor(default_qpos(model, cfg), dtype=torch.float32).repeat(n, 1)
+    qadr, dadr = joint_qpos_adr(model)
+    conditions.apply(dr_cfg, model, model.body(cfg.asset.base_body).id, dadr, runtime.dt)
     sim = MujocoSim(model, n, decimation, nthread=nthread)
-    dr = DomainRandomizer(cfg.domain_rand, sim, model.body(cfg.asset.base_body).id, runtime.dt, seed=seed)
-    if not domain_rand:
-        dr.cfg.enabled = False
+    noise_rng = np.random.default_rng(seed)
+    dr = DomainRandomizer(dr_cfg, sim, model.body(cfg.asset.base_body).id, runtime.dt, seed=seed, rest_target=q0[0, qadr])
     everyone = all_worlds(n)
     dr.sample(everyone)
-    q0 = torch.as_tensor(default_qpos(model, cfg), dtype=torch.float32).repeat(n, 1)
     sim.reset(everyone, q0, torch.zeros(n, model.nv))
-    qadr, dadr = joint_qpos_adr(model)
     feet = [f"{s}_pos" for s in cfg.asset.foot_sites]
     foot_h = foot_contact_heights(model, cfg.asset.foot_sites)
     sens = lambda name: sim.sensor(name).numpy().astype(np.float64)  # noqa: E731
@@ -73,11 +129,12 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         qpos, qvel = sim.qpos.numpy().astype(np.float64), sim.qvel.numpy().astype(np.float64)
         # box jump: the height where this jump lands, from the known scene (on a robot: perception)
         land = landing_height(gen, terrain, slip_offset_x) if terrain.box_front_x is not None else None
-        target = runtime.step(sens("imu_quat"), sens("imu_gyro"), sens("imu_linvel"), qpos[:, qadr], qvel[:, dadr],
+        q_read = qpos[:, qadr] + conditions.joint_noise * noise_rng.uniform(-1.0, 1.0, (n, len(qadr)))
+        target = runtime.step(sens("imu_quat"), sens("imu_gyro"), sens("imu_linvel"), q_read, qvel[:, dadr],
                               touchdown=touchdown, landing_height=land)
         # the PD's torque demand at this update (its first 1 kHz step), against the torque limits
         frac = np.abs(runtime.torques(target, qpos[:, qadr], qvel[:, dadr], clamp=False)) / tau_max
-        sim.set_ctrl(torch.as_tensor(target))
+        sim.set_ctrl(dr.delayed(torch.as_tensor(target, dtype=torch.float32)))
         sim.step()
         step += 1
         dr.step(step)

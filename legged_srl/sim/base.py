@@ -9,8 +9,8 @@ import numpy as np
 import torch
 
 # Model fields the domain randomization writes per world (legged_srl/sim/domain_rand.py).
-DR_FIELDS = ("body_mass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
-             "actuator_biasprm", "actuator_forcerange")
+DR_FIELDS = ("body_mass", "body_subtreemass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
+             "actuator_biasprm", "actuator_forcerange", "dof_damping", "dof_frictionloss", "dof_armature")
 GRAVITY_FIELD = "gravity"  # model.opt.gravity
 
 

@@ -3,7 +3,8 @@
 Per-env parameters are sampled at reset and written into per-world model fields (allocated up
 front by the backends), so nothing is rebuilt:
 
-  base mass        body_mass[base] + U[base_mass_delta_kg]
+  base mass        body_mass[base] + U[base_mass_delta_kg], and body_subtreemass of the base and its
+                   ancestors with it (both engines divide the subtree CoM sensors by it)
   CoM offset       body_ipos[base] + U[com_offset_m]^3. The paper's +-0.15 m is scaled per robot
                    in its config (a 0.15 m shift would put the Go2's CoM past its feet).
   ground friction  geom_friction[:, 0] = U[friction] on every geom (MuJoCo takes the max of a pair)
@@ -18,6 +19,12 @@ front by the backends), so nothing is rebuilt:
                    magnitude U[0, push_vel_xy] and angular velocity of magnitude U[0, push_ang_vel]
   gravity          every ``gravity_interval_s``, for ``gravity_duration_s``: gravity = g0 + d with
                    d ~ U[-gravity_delta, gravity_delta]^3 m/s^2 ("[-0.5, 0.5] x default m/s^2")
+
+Ours, beyond the paper's table (each row None: the model's own value, no latency):
+  joint damping, friction loss, armature   dof_damping / dof_frictionloss / dof_armature of each
+                   actuated joint = U[joint_damping] / U[joint_frictionloss] / U[joint_armature]
+  action latency   d in {action_latency_steps}: the target is applied d control steps late
+                   (``delayed``; a world's first targets after a reset are its rest pose)
 """
 import math
 
@@ -34,18 +41,27 @@ def restitution_to_dampratio(e, min_dampratio):
 
 
 class DomainRandomizer:
-    def __init__(self, cfg, sim, base_body, control_dt, seed=0):
+    def __init__(self, cfg, sim, base_body, control_dt, seed=0, rest_target=None):
+        """rest_target: (nu,) the joint targets a world holds before its first (delayed) one."""
         self.cfg = cfg
         self.sim = sim
         self.n = sim.num_envs
         self.dev = sim.device
         self.nu = sim.model.nu
         self.base = int(base_body)
+        chain, b = [], self.base   # the base and its ancestors: the subtrees its mass is part of
+        while True:
+            chain.append(b)
+            if b == 0:
+                break
+            b = int(sim.model.body_parentid[b])
+        self._mass_chain = chain
         self.dt = float(control_dt)
         self.gen = torch.Generator(device=self.dev).manual_seed(int(seed))
         self.nom = {name: sim.nominal(name) for name in
-                    ("body_mass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
-                     "actuator_biasprm", "actuator_forcerange", GRAVITY_FIELD)}
+                    ("body_mass", "body_subtreemass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
+                     "actuator_biasprm", "actuator_forcerange", "dof_damping", "dof_frictionloss", "dof_armature",
+                     GRAVITY_FIELD)}
         z = lambda *s: torch.zeros(*s, device=self.dev)  # noqa: E731
         o = lambda *s: torch.ones(*s, device=self.dev)  # noqa: E731
         self.mass_delta, self.com_offset = z(self.n), z(self.n, 3)
@@ -53,6 +69,18 @@ class DomainRandomizer:
         self.motor_strength, self.motor_offset = o(self.n, self.nu), z(self.n, self.nu)
         self.kp_scale, self.kd_scale = o(self.n, self.nu), o(self.n, self.nu)
         self.gravity_delta = z(self.n, 3)
+        model = sim.model
+        self.dofs = torch.as_tensor(model.jnt_dofadr[model.actuator_trnid[:, 0]], device=self.dev)
+        self.joint = {k: self.nom[f"dof_{k}"][self.dofs].repeat(self.n, 1) for k in ("damping", "frictionloss", "armature")}
+        latency = cfg.action_latency_steps if self.enabled and cfg.action_latency_steps is not None else (0, 0)
+        self.latency_range = tuple(int(v) for v in latency)
+        if not 0 <= self.latency_range[0] <= self.latency_range[1]:
+            raise ValueError(f"domain_rand.action_latency_steps {latency!r} must be whole numbers 0 <= lo <= hi")
+        rest = torch.zeros(self.nu, device=self.dev) if rest_target is None else torch.as_tensor(
+            rest_target, dtype=torch.float32, device=self.dev)
+        self.delay = torch.zeros(self.n, dtype=torch.long, device=self.dev)
+        self._rest = rest
+        self._targets = rest.repeat(self.n, self.latency_range[1] + 1, 1)   # (N, max delay + 1, nu), newest first
 
     def _u(self, lo_hi, *shape):
         lo, hi = (float(v) for v in lo_hi)
@@ -78,6 +106,13 @@ class DomainRandomizer:
             self.motor_offset.copy_(keep(self._u(c.motor_offset_rad, n, nu), self.motor_offset))
             self.kp_scale.copy_(keep(self._u(c.kp_scale, n, nu), self.kp_scale))
             self.kd_scale.copy_(keep(self._u(c.kd_scale, n, nu), self.kd_scale))
+            for k, v in self.joint.items():
+                lo_hi = getattr(c, f"joint_{k}")
+                if lo_hi is not None:
+                    v.copy_(keep(self._u(lo_hi, n, nu), v))
+            lo, hi = self.latency_range
+            self.delay.copy_(keep(torch.randint(lo, hi + 1, (n,), generator=self.gen, device=self.dev), self.delay))
+        self._targets = torch.where(m[:, None, None], self._rest, self._targets)
         self.gravity_delta.copy_(keep(torch.zeros_like(self.gravity_delta), self.gravity_delta))
         self._write(m)
 
@@ -87,6 +122,9 @@ class DomainRandomizer:
         mass = nom["body_mass"].repeat(n, 1)
         mass[:, self.base] += self.mass_delta
         s.write_field("body_mass", m, mass)
+        subtree = nom["body_subtreemass"].repeat(n, 1)
+        subtree[:, self._mass_chain] += self.mass_delta[:, None]
+        s.write_field("body_subtreemass", m, subtree)
         ipos = nom["body_ipos"].repeat(n, 1, 1)
         ipos[:, self.base] += self.com_offset
         s.write_field("body_ipos", m, ipos)
@@ -108,6 +146,17 @@ class DomainRandomizer:
         s.write_field("actuator_biasprm", m, bias)
         s.write_field("actuator_forcerange", m, nom["actuator_forcerange"] * ms[:, :, None])
         s.write_field(GRAVITY_FIELD, m, nom[GRAVITY_FIELD] + self.gravity_delta)
+        for k, v in self.joint.items():
+            dof = nom[f"dof_{k}"].repeat(n, 1)
+            dof[:, self.dofs] = v
+            s.write_field(f"dof_{k}", m, dof)
+
+    def delayed(self, target):
+        """(N, nu) the targets to apply now: each world's from ``delay`` control steps ago."""
+        if self.latency_range[1] == 0:
+            return target
+        self._targets = torch.cat([target[:, None], self._targets[:, :-1]], 1)
+        return self._targets[torch.arange(self.n, device=self.dev), self.delay]
 
     def step(self, episode_step):
         """Pushes and gravity impulses due at this control step (per-env episode step counters).
@@ -139,7 +188,9 @@ class DomainRandomizer:
         self.sim.write_field(GRAVITY_FIELD, change, self.nom[GRAVITY_FIELD] + self.gravity_delta)
 
     def privileged(self):
-        """(N, 9 + 4 nu) DR parameters for the critic, roughly unit scale."""
+        """(N, 10 + 7 nu) DR parameters for the critic, roughly unit scale."""
+        j = self.joint
         return torch.cat([self.mass_delta[:, None] / 3.0, self.com_offset / 0.1, self.friction[:, None],
                           self.restitution[:, None], self.motor_strength, self.motor_offset / 0.05,
-                          self.kp_scale, self.kd_scale, self.gravity_delta], dim=-1)
+                          self.kp_scale, self.kd_scale, self.gravity_delta, j["damping"], j["frictionloss"] * 5.0,
+                          j["armature"] * 50.0, self.delay[:, None].float()], dim=-1)

@@ -69,7 +69,8 @@ class LeggedRobot(VecEnv):
 
         self.use_feedforward = cfg.control.feedforward != "none"
         self.ff = make_feedforward(cfg, n, backend="torch", device=dev, seed=seed)
-        self.dr = DomainRandomizer(cfg.domain_rand, self.sim, self.model.body(cfg.asset.base_body).id, self.dt, seed)
+        self.dr = DomainRandomizer(cfg.domain_rand, self.sim, self.model.body(cfg.asset.base_body).id, self.dt, seed,
+                                   rest_target=self.default_joint_pos)
         self.arr = Arrays("torch", dev)
         self.jump = JumpTracker(n, self.arr)
         self.box = None if cfg.terrain.box_front_x is None else BoxCurriculum(cfg.terrain, self.model, self.sim,
@@ -207,7 +208,8 @@ class LeggedRobot(VecEnv):
             gen.landing_height = landing_height(gen, self.cfg.terrain, self.slip_offset[:, 0], self.box.height)
         self.targets, a_ff = self.ff.step(self.dt)
         self.a_ff = a_ff if self.use_feedforward else self.default_joint_pos.expand_as(a_ff)
-        self.sim.set_ctrl(torch.clamp(self.a_ff + self.k_b * a_fb, self.joint_lower, self.joint_upper))
+        target = torch.clamp(self.a_ff + self.k_b * a_fb, self.joint_lower, self.joint_upper)
+        self.sim.set_ctrl(self.dr.delayed(target))   # the action latency row of the DR
         self.sim.step()
         self.episode_length_buf += 1
         self.episode_steps += 1
