@@ -129,7 +129,9 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         qpos, qvel = sim.qpos.numpy().astype(np.float64), sim.qvel.numpy().astype(np.float64)
         # box jump: the height where this jump lands, from the known scene (on a robot: perception)
         land = landing_height(gen, terrain, slip_offset_x) if terrain.box_front_x is not None else None
-        q_read = qpos[:, qadr] + conditions.joint_noise * noise_rng.uniform(-1.0, 1.0, (n, len(qadr)))
+        q_read = qpos[:, qadr]
+        if conditions.joint_noise:
+            q_read = q_read + conditions.joint_noise * noise_rng.uniform(-1.0, 1.0, q_read.shape)
         target = runtime.step(sens("imu_quat"), sens("imu_gyro"), sens("imu_linvel"), q_read, qvel[:, dadr],
                               touchdown=touchdown, landing_height=land)
         # the PD's torque demand at this update (its first 1 kHz step), against the torque limits

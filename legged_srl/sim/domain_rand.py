@@ -31,6 +31,7 @@ import math
 import torch
 
 from .base import GRAVITY_FIELD
+from .model import joint_qpos_adr
 
 
 def restitution_to_dampratio(e, min_dampratio):
@@ -49,13 +50,9 @@ class DomainRandomizer:
         self.dev = sim.device
         self.nu = sim.model.nu
         self.base = int(base_body)
-        chain, b = [], self.base   # the base and its ancestors: the subtrees its mass is part of
-        while True:
-            chain.append(b)
-            if b == 0:
-                break
-            b = int(sim.model.body_parentid[b])
-        self._mass_chain = chain
+        self._mass_chain = [self.base]   # the base and its ancestors: the subtrees its mass is part of
+        while self._mass_chain[-1]:
+            self._mass_chain.append(int(sim.model.body_parentid[self._mass_chain[-1]]))
         self.dt = float(control_dt)
         self.gen = torch.Generator(device=self.dev).manual_seed(int(seed))
         self.nom = {name: sim.nominal(name) for name in
@@ -69,8 +66,7 @@ class DomainRandomizer:
         self.motor_strength, self.motor_offset = o(self.n, self.nu), z(self.n, self.nu)
         self.kp_scale, self.kd_scale = o(self.n, self.nu), o(self.n, self.nu)
         self.gravity_delta = z(self.n, 3)
-        model = sim.model
-        self.dofs = torch.as_tensor(model.jnt_dofadr[model.actuator_trnid[:, 0]], device=self.dev)
+        self.dofs = torch.as_tensor(joint_qpos_adr(sim.model)[1], device=self.dev)
         self.joint = {k: self.nom[f"dof_{k}"][self.dofs].repeat(self.n, 1) for k in ("damping", "frictionloss", "armature")}
         latency = cfg.action_latency_steps if self.enabled and cfg.action_latency_steps is not None else (0, 0)
         self.latency_range = tuple(int(v) for v in latency)
