@@ -45,6 +45,9 @@ def main(argv=None):
                    help="add the training's observation noise times LEVEL (1: as in training; default 0, as a "
                         "robot's runtime)")
     p.add_argument("--json", help="write per-episode metrics and the summary here")
+    p.add_argument("--model", metavar="MJCF", help="run on another MJCF of the robot (your own description): joints J or "
+                   "J_joint by the bundle's names, its actuators replaced by the bundle's PD, feet and sensors added "
+                   "where it has none")
     stress = p.add_argument_group("conditions outside training (on top of the DR, which they need on)")
     stress.add_argument("--joint_damping", type=per_joint, metavar="V|xS", help="joint damping, N m s/rad")
     stress.add_argument("--joint_frictionloss", type=per_joint, metavar="V|xS", help="joint dry friction, N m")
@@ -77,19 +80,20 @@ def main(argv=None):
         if runtime.meta["task"] != args.task:
             print(f"note: bundle was trained on {runtime.meta['task']!r}, running it on {args.task!r}")
         m, _ = run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed,
-                           physics_dt=args.physics_dt, conditions=conditions)
+                           physics_dt=args.physics_dt, conditions=conditions, model_path=args.model)
     except ValueError as e:
         p.error(str(e))
     s = summarize(m)
     dr = "off" if args.no_domain_rand else "on"
     noise = f", obs noise x{args.obs_noise:g}" if args.obs_noise else ""
     noise += f", {conditions.title()}" if conditions.title() else ""
+    model = f", model {args.model}" if args.model else ""
     print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s, plain MuJoCo "
-                   f"{round(1.0 / args.physics_dt)} Hz, DR {dr}{noise}"))
+                   f"{round(1.0 / args.physics_dt)} Hz{model}, DR {dr}{noise}"))
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand,
-                       "obs_noise": args.obs_noise, "conditions": vars(conditions), "summary": s,
+                       "obs_noise": args.obs_noise, "conditions": vars(conditions), "model": args.model, "summary": s,
                        "episodes": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in m.items()
                                     if not isinstance(v, dict)}}, f, indent=1)
     return 0

@@ -383,3 +383,38 @@ def test_sim2sim_runs_under_conditions_and_says_which(tmp_path):
     r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "go2_jump",
                         "--joint_damping", "x5", "--no_domain_rand"], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 2 and "drop --no_domain_rand" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_sim2sim_on_another_mjcf_of_the_robot_gives_our_models_metrics(tmp_path):
+    """--model: a copy of our Go2 whose actuators are torque motors under other names, with no
+    sensors and no foot sites, and whose joints carry the J_joint names: sim2sim rebuilds it (position
+    actuators with the bundle's PD, foot sites at the foot spheres, the task's sensors) and measures
+    what it measures on our model. A model missing a joint is a one-line error naming it."""
+    import re
+
+    from legged_srl import ROBOTS_DIR
+
+    src = open(os.path.join(ROBOTS_DIR, "go2", "go2.xml")).read()
+    robot = re.sub(r"<sensor>.*?</sensor>", "", src, flags=re.S)
+    robot = re.sub(r'\s*<site name="(FL|FR|RL|RR)_foot"[^>]*/>', "", robot)
+    robot = re.sub(r'<position name="(\w+)" joint="(\w+)" class="\w+"/>', r'<motor name="\1_motor" joint="\2"/>', robot)
+    assert robot.count("<motor ") == 12 and '<site name="FL_foot"' not in robot and "<sensor>" not in robot
+    (tmp_path / "go2.xml").write_text(robot)
+    (tmp_path / "scene.xml").write_text(open(os.path.join(ROBOTS_DIR, "go2", "scene_flat.xml")).read())
+    out = {}
+    for name, extra in (("ours", []), ("theirs", ["--model", str(tmp_path / "scene.xml")])):
+        r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "go2_jump", "--episodes", "3",
+                            "--seconds", "2", "--json", str(tmp_path / f"{name}.json"), *extra],
+                           capture_output=True, text=True, timeout=300, cwd=ROOT)
+        assert r.returncode == 0, r.stderr[-1500:]
+        out[name] = json.loads((tmp_path / f"{name}.json").read_text())["summary"]
+    assert out["ours"]["jumps"] > 0
+    for k, v in out["ours"].items():
+        if not isinstance(v, dict):
+            assert out["theirs"][k] == pytest.approx(v, abs=1e-9, nan_ok=True), k
+    (tmp_path / "go2.xml").write_text(robot.replace('name="RR_calf_joint"', 'name="RR_knee"').replace(
+        'joint="RR_calf_joint"', 'joint="RR_knee"'))
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "go2_jump", "--episodes", "1",
+                        "--model", str(tmp_path / "scene.xml")], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(err) == 1 and "no joint named J or J_joint for ['RR_calf']" in err[0], r.stderr

@@ -8,7 +8,7 @@ import torch
 from legged_srl.sim import default_qpos, load_model
 from legged_srl.sim.base import all_worlds
 from legged_srl.sim.domain_rand import DomainRandomizer, restitution_to_dampratio
-from legged_srl.sim.model import joint_qpos_adr
+from legged_srl.sim.model import ancestors, joint_qpos_adr
 from legged_srl.sim.mujoco_sim import MujocoSim
 from legged_srl.sim.warp_sim import WarpSim
 
@@ -228,7 +228,7 @@ def test_com_sensors_are_the_mass_weighted_bodies_after_each_dr_draw(robot_cfg, 
     sim = MujocoSim(m, n, DEC) if backend == "mujoco" else WarpSim(m, n, DEC, device="cpu")
     dr = make_dr(robot_cfg, sim, seed=3)
     base = m.body(robot_cfg.asset.base_body).id
-    subtree = [b for b in range(m.nbody) if b == base or base in _ancestors(m, b)]
+    subtree = [b for b in range(m.nbody) if b == base or base in ancestors(m, b)]
     gen = torch.Generator().manual_seed(0)
     for _ in range(2):   # two draws: the second moves from the first's values, not the nominal model's
         dr.sample(all_worlds(n))
@@ -256,13 +256,6 @@ def test_com_sensors_are_the_mass_weighted_bodies_after_each_dr_draw(robot_cfg, 
             np.testing.assert_allclose(sim.sensor("com_pos")[i].double().numpy(), com, atol=1e-6, rtol=0)
             np.testing.assert_allclose(sim.sensor("com_vel")[i].double().numpy(), com_vel, atol=1e-5, rtol=0)
 
-
-def _ancestors(m, b):
-    out = []
-    while b:
-        b = int(m.body_parentid[b])
-        out.append(b)
-    return out
 
 
 

@@ -18,7 +18,7 @@ from ..math import quat_rotate_inverse
 from ..sim import default_qpos, load_model
 from ..sim.base import all_worlds
 from ..sim.domain_rand import DomainRandomizer
-from ..sim.model import foot_contact_heights, joint_qpos_adr, set_pd_gains
+from ..sim.model import foot_contact_heights, joint_qpos_adr, load_user_model, set_pd_gains
 from ..sim.mujoco_sim import MujocoSim
 from ..slip.terrain import ground_height, landing_height, on_box
 from .metrics import EpisodeRecorder
@@ -88,11 +88,12 @@ def open_runtime(bundle, cfg, num_robots, seed=0):
 
 
 def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None, physics_dt=PHYSICS_DT,
-                conditions=None):
+                conditions=None, model_path=None):
     """Roll out ``episodes`` robots in parallel; return (per-episode metrics, recorder with a trace).
-    conditions: ``Conditions`` outside training, on top of the DR (which they need on)."""
+    conditions: ``Conditions`` outside training, on top of the DR (which they need on); model_path:
+    another MJCF of the robot (``load_user_model``) instead of the task's."""
     conditions = conditions or Conditions()
-    model = load_model(cfg)
+    model = load_user_model(model_path, cfg) if model_path else load_model(cfg)
     model.opt.timestep = physics_dt
     set_pd_gains(model, runtime.meta)  # the robot runs the bundle's own PD
     decimation = int(round(runtime.dt / physics_dt))

@@ -31,7 +31,7 @@ import math
 import torch
 
 from .base import GRAVITY_FIELD
-from .model import joint_qpos_adr
+from .model import ancestors, joint_qpos_adr
 
 
 def restitution_to_dampratio(e, min_dampratio):
@@ -50,9 +50,7 @@ class DomainRandomizer:
         self.dev = sim.device
         self.nu = sim.model.nu
         self.base = int(base_body)
-        self._mass_chain = [self.base]   # the base and its ancestors: the subtrees its mass is part of
-        while self._mass_chain[-1]:
-            self._mass_chain.append(int(sim.model.body_parentid[self._mass_chain[-1]]))
+        self._mass_chain = [self.base] + ancestors(sim.model, self.base)   # the subtrees its mass is part of
         self.dt = float(control_dt)
         self.gen = torch.Generator(device=self.dev).manual_seed(int(seed))
         self.nom = {name: sim.nominal(name) for name in

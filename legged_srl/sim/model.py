@@ -19,8 +19,7 @@ def load_model(cfg, scene=None):
         raise ValueError(f"asset.scene: no MJCF at {path}; the scenes here: {', '.join(scenes)}")
     if not float(cfg.sim.dt) > 0:
         raise ValueError(f"sim.dt must be > 0 s, got {cfg.sim.dt}")
-    model = mujoco.MjModel.from_xml_path(path)
-    model.opt.timestep = float(cfg.sim.dt)
+    model = _prepared(mujoco.MjModel.from_xml_path(path), cfg)
     names = [model.actuator(i).name for i in range(model.nu)]
     if names != list(cfg.asset.joint_names):
         raise ValueError(f"{path}: actuators {names} do not match asset.joint_names {list(cfg.asset.joint_names)}")
@@ -28,11 +27,6 @@ def load_model(cfg, scene=None):
         j = model.actuator_trnid[i, 0]
         if model.joint(j).name != names[i] and model.joint(j).name != names[i] + "_joint":
             raise ValueError(f"{path}: actuator {names[i]} drives joint {model.joint(j).name}")
-    # The base's CoM is randomized at run time (body_ipos; domain_rand.com_offset_m). Native MuJoCo
-    # skips body_ipos for a body compiled with its CoM at the body origin (body_sameframe, the X02
-    # pelvis), MuJoCo Warp never does: the base's inertial frame is computed in full on both.
-    base = model.body(cfg.asset.base_body).id
-    model.body_sameframe[base] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
     return model
 
 
@@ -92,6 +86,95 @@ def foot_contact_heights(model, foot_sites):
         geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_conaffinity[g]]
         if not geoms:
             raise ValueError(f"foot site {name!r}: its body has no colliding geom")
-        g = geoms[0]
+        site_pos = model.site_pos[model.site(name).id]   # the foot, not another geom of its body (a calf's)
+        g = min(geoms, key=lambda g: float(np.linalg.norm(model.geom_pos[g] - site_pos)))
         out.append(float(model.geom_size[g, 0]) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE else 0.0)
     return np.array(out)
+
+
+JOINT_SUFFIXES = ("", "_joint")   # a bundle's joint J is a model's joint named J or J_joint
+
+
+def load_user_model(path, cfg):
+    """Another MJCF of the task's robot (a user's own description, robot or scene file), rebuilt to
+    what sim2sim runs; ValueError (one line) for what does not match. Joints by name
+    (``JOINT_SUFFIXES``); the model's actuators replaced by position actuators named as the task's
+    joints, in its order (their gains come from the bundle: ``set_pd_gains``); a foot site where the
+    model lacks one, at the lowest colliding geom below the leg's last IK joint at the default pose
+    (a sphere's centre, another geom's bottom); an IMU site at the base origin where there is none;
+    the task's sensors in place of the model's; a floor plane where there is none."""
+    where = f"--model {path}"
+    if not os.path.isfile(path):
+        raise ValueError(f"{where}: no such file")
+    try:
+        spec = mujoco.MjSpec.from_file(path)
+    except Exception as e:  # noqa: BLE001  (any parse error means a file MuJoCo cannot load)
+        raise ValueError(f"{where}: MuJoCo cannot load it ({str(e).splitlines()[0][:160]})")
+    joints = {j.name for j in spec.joints}
+    match = {n: next((n + s for s in JOINT_SUFFIXES if n + s in joints), None) for n in cfg.asset.joint_names}
+    missing = [n for n, j in match.items() if j is None]
+    if missing:
+        raise ValueError(f"{where}: no joint named J or J_joint for {missing}; its joints: {sorted(joints)}")
+    base = spec.body(cfg.asset.base_body)
+    if base is None:
+        raise ValueError(f"{where}: no body {cfg.asset.base_body!r} (asset.base_body); its bodies: "
+                         f"{[b.name for b in spec.bodies if b.name]}")
+    for element in list(spec.actuators) + list(spec.sensors):
+        spec.delete(element)
+    for name in cfg.asset.joint_names:
+        a = spec.add_actuator(name=name, target=match[name], trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        a.set_to_position(kp=1.0, kv=0.0)
+        a.forcelimited, a.forcerange = mujoco.mjtLimited.mjLIMITED_TRUE, [-1.0, 1.0]
+    sites = {s.name for s in spec.sites}
+    if "imu" not in sites:
+        base.add_site(name="imu")
+    if not any(g.type == mujoco.mjtGeom.mjGEOM_PLANE for g in spec.worldbody.geoms):
+        spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05])
+    if any(f not in sites for f in cfg.asset.foot_sites):
+        _add_foot_sites(spec, cfg, match, sites)
+    s = mujoco.mjtSensor
+    for name, kind, objtype, obj in [("imu_quat", s.mjSENS_FRAMEQUAT, "site", "imu"), ("imu_gyro", s.mjSENS_GYRO, "site", "imu"),
+                                     ("imu_linvel", s.mjSENS_VELOCIMETER, "site", "imu"),
+                                     ("com_pos", s.mjSENS_SUBTREECOM, "body", cfg.asset.base_body),
+                                     ("com_vel", s.mjSENS_SUBTREELINVEL, "body", cfg.asset.base_body)] + \
+            [(f"{f}_pos", s.mjSENS_FRAMEPOS, "site", f) for f in cfg.asset.foot_sites]:
+        spec.add_sensor(name=name, type=kind, objtype=getattr(mujoco.mjtObj, f"mjOBJ_{objtype.upper()}"), objname=obj)
+    return _prepared(spec.compile(), cfg)
+
+
+def _add_foot_sites(spec, cfg, match, sites):
+    m = _prepared(spec.compile(), cfg)
+    d = mujoco.MjData(m)
+    d.qpos[:] = default_qpos(m, cfg)
+    mujoco.mj_forward(m, d)
+    for leg, foot in zip(cfg.ik.joints, cfg.asset.foot_sites):
+        if foot in sites:
+            continue
+        top = m.jnt_bodyid[m.joint(match[leg[-1]]).id]
+        below = [b for b in range(m.nbody) if b == top or top in ancestors(m, b)]
+        geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] in below and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        if not geoms:
+            raise ValueError(f"--model: no colliding geom below joint {match[leg[-1]]} for the foot site {foot!r}")
+        g = min(geoms, key=lambda g: d.geom_xpos[g][2])
+        pos = m.geom_pos[g].copy()
+        if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_SPHERE:   # a sole: the site on its bottom
+            pos[2] -= float(m.geom_size[g, 2])
+        spec.body(m.body(m.geom_bodyid[g]).name).add_site(name=foot, pos=pos)
+
+
+def ancestors(m, b):
+    """The bodies above body b, its parent first, up to the world (0)."""
+    out = []
+    while b:
+        b = int(m.body_parentid[b])
+        out.append(b)
+    return out
+
+
+def _prepared(model, cfg):
+    """The task's physics step, and the base's inertial frame computed in full: its CoM is randomized
+    (body_ipos), which native MuJoCo skips for a body compiled with its CoM at its origin
+    (body_sameframe, the X02 pelvis) and MuJoCo Warp never does."""
+    model.opt.timestep = float(cfg.sim.dt)
+    model.body_sameframe[model.body(cfg.asset.base_body).id] = mujoco.mjtSameFrame.mjSAMEFRAME_NONE
+    return model
