@@ -1,5 +1,6 @@
 """The training env set up to evaluate a trained policy (play.py, evaluate.py): one place."""
 from ..envs import task_registry
+from ..sim.model import model_facts
 
 
 def eval_env_cfg(env_cfg, num_envs, domain_rand=True):
@@ -18,10 +19,8 @@ def make_eval_env(task, env_cfg, pd_facts, sim="auto", device=None, seed=0, pars
     and torque limits by joint name: a run's recorded model facts or a bundle's), whatever the MJCF
     says now."""
     env = task_registry.make_env(task, env_cfg, parser, sim_backend=sim, sim_device=device, seed=seed)
-    model = env.model
-    ours = (model.actuator_gainprm[:, 0].tolist(), (-model.actuator_biasprm[:, 2]).tolist(),
-            model.actuator_forcerange[:, 1].tolist())
-    if ours != (list(pd_facts["kp"]), list(pd_facts["kd"]), list(pd_facts["torque_limit"])):
+    ours = model_facts(env.model, env_cfg)
+    if any(ours[k] != list(pd_facts[k]) for k in ("kp", "kd", "torque_limit")):
         print("note: the model's PD gains differ from the policy's; running with the policy's")
         env.use_pd_gains(pd_facts)
     return env

@@ -75,6 +75,7 @@ class Conditions:
         return ", ".join(f"{labels[k][0]} {v:g} {labels[k][1]}".strip() if not isinstance(v, str) else
                          f"{labels[k][0]} {v} the model's" for k, v in vars(self).items() if v not in (None, 0.0))
 
+
 def open_runtime(bundle, cfg, num_robots, seed=0):
     """The deploy runtime for a bundle on this task's model: the bundle present, robot and joints
     checked (BundleError)."""
@@ -104,10 +105,11 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
     dr_cfg.enabled = bool(domain_rand)
     q0 = torch.as_tensor(default_qpos(model, cfg), dtype=torch.float32).repeat(n, 1)
     qadr, dadr = joint_qpos_adr(model)
-    conditions.apply(dr_cfg, model, model.body(cfg.asset.base_body).id, dadr, runtime.dt)
+    base = model.body(cfg.asset.base_body).id
+    conditions.apply(dr_cfg, model, base, dadr, runtime.dt)
     sim = MujocoSim(model, n, decimation, nthread=nthread)
     noise_rng = np.random.default_rng(seed)
-    dr = DomainRandomizer(dr_cfg, sim, model.body(cfg.asset.base_body).id, runtime.dt, seed=seed, rest_target=q0[0, qadr])
+    dr = DomainRandomizer(dr_cfg, sim, base, runtime.dt, seed=seed, rest_target=q0[0, qadr])
     everyone = all_worlds(n)
     dr.sample(everyone)
     sim.reset(everyone, q0, torch.zeros(n, model.nv))

@@ -9,6 +9,8 @@ import numpy as np
 
 from .. import ROBOTS_DIR
 
+JOINT_SUFFIXES = ("", "_joint")   # the task's joint J is a model's joint named J or J_joint
+
 
 def load_model(cfg, scene=None):
     """MjModel of a task config's scene, its actuator order checked against ``asset.joint_names``."""
@@ -25,7 +27,7 @@ def load_model(cfg, scene=None):
         raise ValueError(f"{path}: actuators {names} do not match asset.joint_names {list(cfg.asset.joint_names)}")
     for i in range(model.nu):
         j = model.actuator_trnid[i, 0]
-        if model.joint(j).name != names[i] and model.joint(j).name != names[i] + "_joint":
+        if model.joint(j).name not in [names[i] + suffix for suffix in JOINT_SUFFIXES]:
             raise ValueError(f"{path}: actuator {names[i]} drives joint {model.joint(j).name}")
     return model
 
@@ -90,9 +92,6 @@ def foot_contact_heights(model, foot_sites):
         g = min(geoms, key=lambda g: float(np.linalg.norm(model.geom_pos[g] - site_pos)))
         out.append(float(model.geom_size[g, 0]) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE else 0.0)
     return np.array(out)
-
-
-JOINT_SUFFIXES = ("", "_joint")   # a bundle's joint J is a model's joint named J or J_joint
 
 
 def load_user_model(path, cfg):
