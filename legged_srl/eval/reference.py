@@ -1,0 +1,239 @@
+"""Can the robot follow its reference? The SLIP feedforward followed exactly, judged by inverse dynamics.
+
+The trunk is held level and moves with the SLIP mass (the base follows p_m as the feedforward maps
+it: feet at their targets, in the base frame); the joints are a_ff. Velocities and accelerations
+are central differences over the control step. MuJoCo's inverse dynamics, contacts off, gives the
+generalized force that motion needs; its six free-joint rows are what the ground must supply. In
+stance that wrench must act within the feet's support polygon (its centre of pressure), the
+push's ground impulse must match the SLIP's (the jump the SLIP plans is the one the robot makes),
+and the joint torques (the wrench spread over the stance feet by least squares) must stay within
+the actuators' limits. In flight nothing can supply a wrench, so any is reported as infeasible.
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..slip.fsm import ACCEL, FLIGHT, INIT, STATES
+from ..slip.terrain import landing_height
+
+COP_INSIDE_MIN = 0.95        # share of stance steps with the centre of pressure in the support polygon
+PUSH_IMPULSE_TOL = 0.20      # push impulse (x and z each) within this share of the SLIP's
+FLIGHT_FORCE_TOL = 0.10      # in flight: the ground force the motion would need, as a share of m g
+
+
+@dataclass
+class ReferenceCheck:
+    task: str
+    mass: float
+    state: np.ndarray          # (T,) SLIP state of each control step
+    force: np.ndarray          # (T, 3) ground force the motion needs, world (N)
+    cop_margin: np.ndarray     # (T,) centre of pressure's distance inside the support polygon (m; < 0: outside)
+    torque_ratio: np.ndarray   # (T, nu) |joint torque| / limit
+    joint_speed: np.ndarray    # (T, nu) |joint velocity| (rad/s)
+    angmom: np.ndarray         # (T,) angular momentum about the CoM, pitch axis (N m s)
+    slip_impulse: np.ndarray   # (2,) the SLIP's ground impulse over the push (x, z), N s
+    robot_impulse: np.ndarray  # (2,) the robot's, same steps
+    joint_names: list = field(default_factory=list)
+
+    @property
+    def stance(self):
+        return self.state != FLIGHT
+
+    def cop_inside(self):
+        return float((self.cop_margin[self.stance] >= 0).mean())
+
+    def impulse_error(self):
+        """(x, z) |robot - SLIP| / |SLIP| of the push's ground impulse."""
+        return np.abs(self.robot_impulse - self.slip_impulse) / np.maximum(np.abs(self.slip_impulse), 1e-9)
+
+    def flight_force(self):
+        """Largest force the flight needs (share of m g); the steps next to take-off and touch-down,
+        whose differences span a stance step, left out."""
+        fl = ~self.stance
+        fl = fl & np.roll(fl, 1) & np.roll(fl, -1)
+        return float(np.abs(self.force[fl]).max() / (self.mass * 9.81)) if fl.any() else 0.0
+
+    def failures(self):
+        """One line per criterion the reference misses (empty: feasible)."""
+        out = []
+        if self.cop_inside() < COP_INSIDE_MIN:
+            out.append(f"centre of pressure inside the support polygon in {self.cop_inside():.0%} of the stance "
+                       f"steps (needs >= {COP_INSIDE_MIN:.0%})")
+        err = self.impulse_error()
+        for axis, e, r, s in zip("xz", err, self.robot_impulse, self.slip_impulse):
+            if e > PUSH_IMPULSE_TOL:
+                out.append(f"push impulse {axis}: the robot needs {r:+.2f} N s, the SLIP's is {s:+.2f} "
+                           f"({e:.0%} off, allowed {PUSH_IMPULSE_TOL:.0%})")
+        worst = self.torque_ratio.max(0)
+        for j in np.flatnonzero(worst > 1.0):
+            out.append(f"joint {self.joint_names[j]}: torque {worst[j]:.2f} x its limit")
+        if self.flight_force() > FLIGHT_FORCE_TOL:
+            out.append(f"flight: the motion needs an external force of {self.flight_force():.2f} m g "
+                       f"(allowed {FLIGHT_FORCE_TOL:.2f}): the legs' swing moves the whole-body CoM off its ballistic path")
+        return out
+
+    def table(self):
+        """Markdown table, one row per SLIP state."""
+        head = ("| state | steps | CoP inside | CoP margin min (m) | F_x mean (N) | F_z mean (N) | "
+                "torque / limit max | joint speed max (rad/s) | L_y max (N m s) |")
+        rows = [head, "|" + "---|" * 9]
+        for s in STATES:
+            k = self.state == s
+            if not k.any():
+                continue
+            inside = f"{(self.cop_margin[k] >= 0).mean():.2f}" if s != FLIGHT else "n/a"
+            margin = f"{self.cop_margin[k].min():+.3f}" if s != FLIGHT else "n/a"
+            j = int(self.torque_ratio[k].max(0).argmax())
+            rows.append(f"| {s} | {int(k.sum())} | {inside} | {margin} | {self.force[k, 0].mean():+.1f} | "
+                        f"{self.force[k, 2].mean():.1f} | {self.torque_ratio[k].max():.2f} ({self.joint_names[j]}) | "
+                        f"{self.joint_speed[k].max():.1f} | {np.abs(self.angmom[k]).max():.2f} |")
+        return "\n".join(rows)
+
+
+def _turn(o, a, b):
+    """z of (a - o) x (b - o): > 0 for a left turn."""
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def _hull(points):
+    """Convex hull of 2-D points, counter-clockwise (Andrew's monotone chain)."""
+    pts = sorted(set(map(tuple, np.round(points, 9))))
+    if len(pts) < 3:
+        return np.array(pts)
+
+    def half(seq):
+        out = []
+        for p in seq:
+            while len(out) >= 2 and _turn(out[-2], out[-1], p) <= 0:
+                out.pop()
+            out.append(p)
+        return out[:-1]
+    return np.array(half(pts) + half(pts[::-1]))
+
+
+def polygon_margin(point, polygon):
+    """Signed distance of a 2-D point inside a convex counter-clockwise polygon (< 0: outside);
+    a polygon of 2 points is a segment of zero width (its distance, negated)."""
+    p = np.asarray(point, float)
+    if len(polygon) == 1:
+        return -float(np.linalg.norm(p - polygon[0]))
+    if len(polygon) == 2:
+        a, b = polygon
+        t = np.clip(np.dot(p - a, b - a) / max(np.dot(b - a, b - a), 1e-12), 0.0, 1.0)
+        return -float(np.linalg.norm(p - (a + t * (b - a))))
+    edges = np.roll(polygon, -1, 0) - polygon
+    normals = np.stack([edges[:, 1], -edges[:, 0]], -1) / np.linalg.norm(edges, axis=1, keepdims=True)  # outward
+    return float(-((p - polygon) * normals).sum(-1).max())
+
+
+def _footprint(m, d, geom):
+    """World (x, y) points of a foot geom's contact patch: a box's bottom corners, else its centre."""
+    import mujoco
+
+    c, R = d.geom_xpos[geom], d.geom_xmat[geom].reshape(3, 3)
+    if m.geom_type[geom] == mujoco.mjtGeom.mjGEOM_BOX:
+        sx, sy, sz = m.geom_size[geom]
+        corners = np.array([[x, y, -sz] for x in (-sx, sx) for y in (-sy, sy)])
+        return (c + corners @ R.T)[:, :2]
+    return c[None, :2]
+
+
+def check_reference(task, cfg, cycles=1, max_steps=600):
+    """Follow ``task``'s feedforward exactly for ``cycles`` jumps (DR off); a ReferenceCheck."""
+    import mujoco
+
+    from ..sim import default_qpos, load_model
+    from ..sim.model import joint_qpos_adr
+    from ..slip.feedforward import make_feedforward
+
+    m = load_model(cfg)
+    ff = make_feedforward(cfg, 1, backend="numpy")
+    gen = ff.gen
+    d = mujoco.MjData(m)
+    q0 = default_qpos(m, cfg)
+    d.qpos[:] = q0
+    mujoco.mj_forward(m, d)
+    gen.reset(None, foot_x=np.array([d.subtree_com[0][0]]), ground_height=0.0)
+    p_m0 = gen.targets().com_pos[0].copy()
+    qadr, dadr = joint_qpos_adr(m)
+    sites = [m.site(s).id for s in cfg.asset.foot_sites]
+    feet = []
+    for s in sites:
+        body = m.site_bodyid[s]
+        geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == body and m.geom_conaffinity[g]]
+        feet.append(min(geoms, key=lambda g: float(np.linalg.norm(m.geom_pos[g] - m.site_pos[s]))))
+    point_feet = all(m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE for g in feet)
+    dt = float(cfg.control.control_dt)
+
+    # the reference: the state and the qpos of every control step (base with the SLIP mass, level)
+    states, qs, slip_pos = [], [], []
+    for _ in range(max_steps):
+        if cfg.terrain.box_front_x is not None:
+            gen.landing_height = landing_height(gen, cfg.terrain)
+        t, a_ff = ff.step(dt)
+        q = q0.copy()
+        q[0] += t.com_pos[0, 0] - p_m0[0]
+        q[2] += t.com_pos[0, 1] - p_m0[1]
+        q[qadr] = a_ff[0]
+        states.append(int(t.state[0]))
+        qs.append(q)
+        slip_pos.append(t.com_pos[0].copy())
+        if int(gen.jumps[0]) >= cycles and int(t.state[0]) == INIT:
+            break
+    qs, slip_pos, states = np.array(qs), np.array(slip_pos), np.array(states)
+    T = len(qs) - 2   # central differences: the inner steps
+    qvel = np.zeros((T, m.nv))
+    qacc = np.zeros((T, m.nv))
+    free = [0, 1, 2]   # level trunk: the rotational rows stay 0
+    for name, src, dst in (("pos", free, free), ("joint", qadr, dadr)):
+        x = qs[:, src]
+        qvel[:, dst] = (x[2:] - x[:-2]) / (2 * dt)
+        qacc[:, dst] = (x[2:] - 2 * x[1:-1] + x[:-2]) / dt ** 2
+    slip_acc = (slip_pos[2:] - 2 * slip_pos[1:-1] + slip_pos[:-2]) / dt ** 2
+
+    m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)   # the ground is what we solve for
+    limit = m.actuator_forcerange[:, 1]
+    mass = float(m.body_subtreemass[0])
+    state = states[1:-1]
+    force, margin, angmom = np.zeros((T, 3)), np.zeros(T), np.zeros(T)
+    tau_ratio = np.zeros((T, m.nu))
+    jac_p, jac_r = np.zeros((3, m.nv)), np.zeros((3, m.nv))
+    for k in range(T):
+        d.qpos[:], d.qvel[:], d.qacc[:] = qs[k + 1], qvel[k], qacc[k]
+        mujoco.mj_inverse(m, d)
+        mujoco.mj_subtreeVel(m, d)
+        angmom[k] = d.subtree_angmom[1][1]
+        f = d.qfrc_inverse.copy()
+        base = d.qpos[0:3]
+        force[k] = f[0:3]
+        torque = f[3:6]   # level trunk: the body frame is the world's
+        if state[k] == FLIGHT:
+            tau_ratio[k] = np.abs(f[dadr]) / limit
+            margin[k] = np.nan
+            continue
+        # the centre of pressure on the plane of the stance feet
+        h = float(np.mean([d.site_xpos[s][2] for s in sites])) - (0.0 if not point_feet else float(m.geom_size[feet[0], 0]))
+        fz = f[2]
+        if fz <= 1e-6:
+            margin[k] = -np.inf   # the ground would have to pull
+        else:
+            cop = np.array([base[0] + ((h - base[2]) * f[0] - torque[1]) / fz,
+                            base[1] + (torque[0] + (h - base[2]) * f[1]) / fz])
+            poly = _hull(np.concatenate([_footprint(m, d, g) for g in feet]))
+            margin[k] = polygon_margin(cop, poly)
+        # the wrench spread over the stance feet (least squares): forces at the feet, moments on soles
+        cols = []
+        for s in sites:
+            mujoco.mj_jacSite(m, d, jac_p, jac_r, s)
+            cols.append(jac_p.copy())
+            if not point_feet:
+                cols.append(jac_r.copy())
+        J = np.concatenate(cols)                     # (3 or 6 per foot, nv)
+        lam = np.linalg.lstsq(J[:, :6].T, f[:6], rcond=None)[0]
+        tau = f[dadr] - (J.T @ lam)[dadr]
+        tau_ratio[k] = np.abs(tau) / limit
+    push = state == ACCEL
+    robot_impulse = force[push][:, [0, 2]].sum(0) * dt
+    slip_impulse = (float(cfg.slip.mass) * (slip_acc[push] + np.array([0.0, 9.81]))).sum(0) * dt
+    return ReferenceCheck(task, mass, state, force, margin, tau_ratio, np.abs(qvel[:, dadr]), angmom,
+                          slip_impulse, robot_impulse, list(cfg.asset.joint_names))
