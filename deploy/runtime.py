@@ -21,7 +21,7 @@ from legged_srl.math import quat_to_rpy
 from legged_srl.slip import CosineOscillator, Feedforward, SlipFSM
 
 META_KEY = "legged_srl"
-BUNDLE_VERSION = 2   # the metadata format this runtime reads (rl/export.py writes it)
+BUNDLE_VERSION = 3   # the metadata format this runtime reads (rl/export.py writes it)
 
 
 class BundleError(ValueError):
@@ -108,7 +108,8 @@ class SrlRuntime:
         index = [[m["joint_names"].index(j) for j in leg] for leg in m["ik"]["joints"]]
         nominal = ik.forward(self.default[np.array(index)])
         self.use_ff = m["feedforward"] != "none"
-        return Feedforward(gen, ik, nominal, index, self.default)
+        return Feedforward(gen, ik, nominal, index, self.default, m["slip_com_shift"], kp=self.kp,
+                           force_feedforward=m["force_feedforward"])
 
     def reset(self, robot_ids=None, com_x=0.0):
         """Start a jump sequence: the SLIP at rest with the CoM at com_x; leave damping mode."""

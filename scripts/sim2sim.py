@@ -4,6 +4,7 @@
     python scripts/sim2sim.py --task x02_jump --bundle logs/x02_jump/RUN/exported --episodes 200
     python scripts/sim2sim.py --task go2_jump --no_domain_rand --json out.json
     python scripts/sim2sim.py --task go2_jump --joint_damping 2.0 --latency_ms 10   # conditions outside training
+    python scripts/sim2sim.py --task go2_jump --slip_only --episodes 200   # the SLIP controller alone, no policy
 
 Physics at 1 kHz (float64, PD inside), policy at 100 Hz, 10 s episodes, domain randomization on
 unless --no_domain_rand. Exit code 2 with a one-line reason when the bundle does not fit the robot.
@@ -12,6 +13,7 @@ import argparse
 import json
 import os
 import sys
+import tempfile
 
 from legged_srl.cli import ArgumentParser, positive, writable_file
 from legged_srl.envs import task_registry
@@ -44,6 +46,8 @@ def main(argv=None):
     p.add_argument("--obs_noise", type=positive(float, zero=True), default=0.0, metavar="LEVEL",
                    help="add the training's observation noise times LEVEL (1: as in training; default 0, as a "
                         "robot's runtime)")
+    p.add_argument("--slip_only", action="store_true",
+                   help="the SLIP-based controller alone (k_b = 0, no policy): the task's, or --bundle's feedforward")
     p.add_argument("--json", help="write per-episode metrics and the summary here")
     p.add_argument("--model", metavar="MJCF", help="run on another MJCF of the robot (your own description): joints J or "
                    "J_joint by the bundle's names, its actuators replaced by the bundle's PD, feet and sensors added "
@@ -75,7 +79,13 @@ def main(argv=None):
     from legged_srl.eval.sim2sim import open_runtime, run_sim2sim
 
     try:   # BundleError: a bundle that does not fit the robot; ValueError: a physics step that does not fit
+        if args.slip_only and not args.bundle:   # this version's controller: a bundle of the task's config
+            from legged_srl.eval.table import zero_policy_bundle
+
+            bundle = zero_policy_bundle(args.task, tempfile.mkdtemp(prefix="slip_only_"))
         runtime = open_runtime(bundle, env_cfg, args.episodes, args.seed)
+        if args.slip_only:
+            runtime.k_b = 0 * runtime.k_b
         runtime.obs_noise_level = args.obs_noise
         if runtime.meta["task"] != args.task:
             print(f"note: bundle was trained on {runtime.meta['task']!r}, running it on {args.task!r}")
@@ -88,6 +98,7 @@ def main(argv=None):
     noise = f", obs noise x{args.obs_noise:g}" if args.obs_noise else ""
     noise += f", {conditions.title()}" if conditions.title() else ""
     model = f", model {args.model}" if args.model else ""
+    model += ", SLIP controller alone (k_b = 0)" if args.slip_only else ""
     print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s, plain MuJoCo "
                    f"{round(1.0 / args.physics_dt)} Hz{model}, DR {dr}{noise}"))
     if args.json:

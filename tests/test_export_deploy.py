@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from deploy import POLICIES_DIR
-from deploy.runtime import BundleError, SrlRuntime, load_metadata
+from deploy.runtime import BUNDLE_VERSION, BundleError, SrlRuntime, load_metadata
 from legged_srl import observation as obs_decl
 from legged_srl.envs import task_registry
 from legged_srl.rl.export import export_bundle
@@ -214,7 +214,7 @@ def test_a_bundle_of_an_older_format_is_refused_in_one_line(bundle, tmp_path):
             facts["bundle_version"] = 1
             p.value = json.dumps(facts)
     onnx.save_model(model, str(tmp_path / "policy.onnx"))
-    with pytest.raises(BundleError, match="bundle format 1, this runtime reads 2; re-export it"):
+    with pytest.raises(BundleError, match=f"bundle format 1, this runtime reads {BUNDLE_VERSION}; re-export it"):
         SrlRuntime(str(tmp_path))
 
 

@@ -1,10 +1,11 @@
 """SLIP six-state FSM (paper §3.2), the oscillator ablation and the feedforward."""
 import numpy as np
 import pytest
+import torch
 
 from legged_srl.slip import CosineOscillator, SlipFSM
 from legged_srl.slip.feedforward import make_feedforward
-from legged_srl.slip.fsm import FLIGHT, INIT, RECOVERY
+from legged_srl.slip.fsm import ACCEL, CONTACT, FLIGHT, INIT, RECOVERY
 from tests.conftest import script
 
 DT = 0.01
@@ -62,6 +63,7 @@ def test_force_is_paper_equation(robot_cfg):
     fsm.v_m = rng.normal(size=(6, 2))
     fsm.rest_len = rng.uniform(0.2, 0.9, size=6)
     fsm.r_target = rng.normal(size=(6, 2)) * 0.05 + [0, p["stand_height"]]
+    fsm.t_state = np.full(6, p["lean_ramp_s"] + 0.01)   # state -1 past its ease into the lean
     f = fsm.force()
     for i, s in enumerate(fsm.state):
         k, c = p["stiffness"][s + 1], p["damping"][s + 1]
@@ -74,6 +76,25 @@ def test_force_is_paper_equation(robot_cfg):
         else:
             expect = np.zeros(2)
         np.testing.assert_allclose(f[i], expect, rtol=1e-12, atol=1e-12)
+
+
+def test_lean_eases_in_without_a_step_in_force(robot_cfg):
+    """slip.lean_ramp_s: entering state -1 from rest at the stand pose the force is the weight's (no
+    step), half-way its target is half-way to the lean (smoothstep), after the ramp the lean's."""
+    p = dict(params(robot_cfg), lean_ramp_s=0.4)
+    fsm = SlipFSM(p, 1, (0.2, 0.2), backend="numpy")
+    fsm.reset()
+    lean = fsm.r_target[0].copy()
+    assert lean[0] > 0.005   # a forward lean to ease into
+    np.testing.assert_allclose(fsm.force()[0], [0.0, p["mass"] * p["gravity"]], atol=1e-9)
+    k = p["stiffness"][0]
+    for t, w in ((0.2, 0.5), (0.5, 1.0)):
+        fsm.t_state[:] = t
+        expect = -k * (fsm.p_m[0] - fsm.p_f[0] - (fsm.r0 + w * (lean - fsm.r0))) + [0, p["mass"] * p["gravity"]]
+        np.testing.assert_allclose(fsm.force()[0], expect, atol=1e-9)
+    stepped = SlipFSM(dict(p, lean_ramp_s=0.0), 1, (0.2, 0.2), backend="numpy")
+    stepped.reset()
+    assert abs(stepped.force()[0, 0]) > 0.5 * k * lean[0]   # without the ease the force steps at once
 
 
 DISTANCES = {"x02": (0.1, 0.2, 0.3), "go2": (0.1, 0.3, 0.5)}
@@ -163,6 +184,7 @@ def test_oscillator_same_interface(robot_cfg):
 def test_feedforward_stand_pose_is_default(robot_cfg, kind):
     """At the stand pose the feedforward gives the default joint angles; numpy == torch."""
     robot_cfg.control.feedforward = kind
+    robot_cfg.control.force_feedforward = 0.0   # the legs' geometry (the force adds the weight's torques)
     ff_np = make_feedforward(robot_cfg, 2, backend="numpy")
     ff_t = make_feedforward(robot_cfg, 2, backend="torch")
     t = ff_np.gen.targets()
@@ -273,3 +295,109 @@ def test_flight_tuck_same_on_numpy_and_torch(robot_cfg):
         seen += int((np.asarray(fsms[0].state) == FLIGHT).sum())
         np.testing.assert_allclose(np.asarray(fsms[1].p_f, dtype=np.float64), fsms[0].p_f, atol=1e-5)
     assert seen > 0
+
+
+def test_with_com_shift_the_whole_body_com_follows_the_slip_mass():
+    """slip.whole_body_com: the legs placed by (I + A)^-1 so the robot's CoM (MuJoCo, trunk level)
+    moves with the SLIP's leg deviation, where the base alone would be off by the legs' share."""
+    import mujoco
+
+    from legged_srl.envs import task_registry
+    from legged_srl.sim import default_qpos, load_model
+    from legged_srl.sim.model import com_shift, joint_qpos_adr
+    from legged_srl.slip.feedforward import make_feedforward
+    from legged_srl.slip.fsm import SlipTargets
+
+    cfg, _ = task_registry.get_cfgs("go2_jump")
+    cfg.control.force_feedforward = 0.0   # the legs' geometry alone
+    m = load_model(cfg)
+    A = com_shift(m, cfg)
+    d, (qadr, _) = mujoco.MjData(m), joint_qpos_adr(m)
+    devs = np.array([[0.0, 0.0], [0.04, -0.06], [-0.03, 0.05], [0.06, 0.08]])
+    ff_np = make_feedforward(cfg, len(devs), backend="numpy", com_shift=A)
+    ff_t = make_feedforward(cfg, len(devs), backend="torch", com_shift=A)
+    r0 = ff_np.gen.r0
+    for ff, err_max in ((ff_np, 0.003), (make_feedforward(cfg, len(devs), backend="numpy"), None)):
+        t = SlipTargets(devs + r0, 0 * devs, 0 * devs, np.zeros(len(devs), dtype=int), r0)
+        feet, q = ff.foot_targets(t), ff.joint_targets(t)
+        com_minus_foot = []
+        for i in range(len(devs)):   # the base put where foot 0 is at its target, the foot at the origin
+            d.qpos[:] = default_qpos(m, cfg)
+            d.qpos[0:3] = -feet[i, 0]
+            d.qpos[qadr] = q[i]
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            com_minus_foot.append(d.subtree_com[1][[0, 2]])
+        moved = np.array(com_minus_foot) - com_minus_foot[0]
+        err = np.abs(moved - devs).max()
+        if err_max is not None:
+            assert err < err_max, err
+        else:
+            assert err > 0.005, err   # the base following the mass: the CoM lags the SLIP by the legs' share
+    t = SlipTargets(devs + r0, 0 * devs, 0 * devs, np.zeros(len(devs), dtype=int), r0)
+    tt = SlipTargets(*(torch.as_tensor(x, dtype=torch.float32) for x in (devs + r0, 0 * devs, 0 * devs)),
+                     torch.zeros(len(devs), dtype=torch.long), torch.as_tensor(r0, dtype=torch.float32))
+    np.testing.assert_allclose(ff_t.joint_targets(tt).numpy(), ff_np.joint_targets(t), atol=1e-5)
+
+
+def test_force_feedforward_is_the_legs_jacobian_transpose(robot_cfg):
+    """control.force_feedforward: the joint torques it adds are -J^T f with MuJoCo's own foot Jacobian
+    at the a_ff angles (f: each leg's share of the SLIP's ground force), folded into a_ff as tau / kp
+    times the gain, in the states FORCE_STATES; nothing in flight and landing; numpy == torch."""
+    import mujoco
+
+    from legged_srl.sim import default_qpos, load_model
+    from legged_srl.sim.model import joint_qpos_adr, model_facts
+    from legged_srl.slip.feedforward import FORCE_STATES
+
+    model = load_model(robot_cfg)
+    kp = np.asarray(model_facts(model, robot_cfg)["kp"])
+    robot_cfg.control.force_feedforward = 0.0
+    plain = make_feedforward(robot_cfg, 1, backend="numpy", kp=kp)
+    robot_cfg.control.force_feedforward = 0.7
+    ff = make_feedforward(robot_cfg, 1, backend="numpy", kp=kp)
+    ff_t = make_feedforward(robot_cfg, 1, backend="torch", kp=kp)
+    qadr, dadr = joint_qpos_adr(model)
+    d = mujoco.MjData(model)
+    jac = np.zeros((3, model.nv))
+    seen = set()
+    for _ in range(400):
+        t, a = ff.step(DT)
+        _, a0 = plain.step(DT)
+        _, a_t = ff_t.step(DT)
+        np.testing.assert_allclose(a_t.numpy(), a, atol=2e-3)
+        state = int(t.state[0])
+        if state not in FORCE_STATES:
+            np.testing.assert_allclose(a, a0, atol=1e-9)
+            seen.add(state)
+            continue
+        d.qpos[:] = default_qpos(model, robot_cfg)
+        d.qpos[qadr] = a0[0]
+        mujoco.mj_forward(model, d)
+        force = ff.gen.force(t.state, t.com_pos, t.com_vel, t.foot_pos)[0]
+        f = np.array([force[0], 0.0, force[1]]) / len(robot_cfg.asset.foot_sites)
+        for leg, site in enumerate(robot_cfg.asset.foot_sites):
+            mujoco.mj_jacSite(model, d, jac, None, model.site(site).id)
+            want = -(jac.T @ f)[dadr][ff.index[leg]]
+            got = (a - a0)[0, ff.index[leg]] * kp[ff.index[leg]] / 0.7
+            np.testing.assert_allclose(got, want, atol=0.02 * np.abs(want).max() + 1e-6)
+        seen.add(state)
+    assert seen >= {INIT, CONTACT, ACCEL, FLIGHT}
+
+
+def test_the_slip_controller_alone_jumps_the_go2(tmp_path, capsys):
+    """No policy (sim2sim --slip_only: k_b = 0): the Go2's feedforward with the CoM following the SLIP
+    and the legs pushing with its force jumps on its own in plain MuJoCo at 1 kHz, DR off."""
+    import json
+
+    from legged_srl.envs import task_registry
+
+    cfg, _ = task_registry.get_cfgs("go2_jump")
+    assert cfg.control.force_feedforward > 0 and cfg.slip.whole_body_com
+    out = tmp_path / "slip_only.json"
+    assert script("sim2sim").main(["--task", "go2_jump", "--slip_only", "--episodes", "2", "--no_domain_rand",
+                                   "--json", str(out)]) == 0
+    assert "SLIP controller alone (k_b = 0)" in capsys.readouterr().out
+    s = json.load(open(out))["summary"]
+    assert s["success"] == 1.0 and s["jumps"] >= 5.5, s
+    assert abs(s["jump_distance_achieved"] - 0.3) < 0.06, s

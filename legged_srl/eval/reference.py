@@ -143,18 +143,18 @@ def check_reference(task, cfg, cycles=1, max_steps=600):
     import mujoco
 
     from ..sim import default_qpos, load_model
-    from ..sim.model import joint_qpos_adr
+    from ..sim.model import com_shift, joint_qpos_adr
     from ..slip.feedforward import make_feedforward
 
     m = load_model(cfg)
-    ff = make_feedforward(cfg, 1, backend="numpy")
+    ff = make_feedforward(cfg, 1, backend="numpy", com_shift=com_shift(m, cfg), kp=m.actuator_gainprm[:, 0])
     gen = ff.gen
     d = mujoco.MjData(m)
     q0 = default_qpos(m, cfg)
     d.qpos[:] = q0
     mujoco.mj_forward(m, d)
     gen.reset(None, foot_x=np.array([d.subtree_com[0][0]]), ground_height=0.0)
-    p_m0 = gen.targets().com_pos[0].copy()
+    p_f0 = gen.targets().foot_pos[0].copy()
     qadr, dadr = joint_qpos_adr(m)
     sites = [m.site(s).id for s in cfg.asset.foot_sites]
     feet = []
@@ -170,11 +170,14 @@ def check_reference(task, cfg, cycles=1, max_steps=600):
     for _ in range(max_steps):
         if cfg.terrain.box_front_x is not None:
             gen.landing_height = landing_height(gen, cfg.terrain)
-        t, a_ff = ff.step(dt)
+        t = ff.gen.step(dt)
+        foot_targets = ff.foot_targets(t)
+        # the base where the feet are at their targets and the SLIP's foot is (in stance: stays)
+        shift = (ff.nominal - foot_targets[0])[0]   # every leg moves alike
         q = q0.copy()
-        q[0] += t.com_pos[0, 0] - p_m0[0]
-        q[2] += t.com_pos[0, 1] - p_m0[1]
-        q[qadr] = a_ff[0]
+        q[0] += t.foot_pos[0, 0] - p_f0[0] + shift[0]
+        q[2] += t.foot_pos[0, 1] - p_f0[1] + shift[2]
+        q[qadr] = ff.joint_angles(foot_targets)[0]   # the reference's pose (a_ff without the force's torques)
         states.append(int(t.state[0]))
         qs.append(q)
         slip_pos.append(t.com_pos[0].copy())

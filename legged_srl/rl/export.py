@@ -46,6 +46,7 @@ def bundle_facts(env, task):
         "sim_dt": float(cfg.sim.dt),
         "feedforward": cfg.control.feedforward,
         "resync_touchdown": bool(cfg.control.resync_touchdown),
+        "force_feedforward": env.ff.force_feedforward,
         "jump_distance": [float(v) for v in cfg.commands.jump_distance],
         "observation": observation.declaration(env.num_actions),
         "obs_dim": env.n_obs,
@@ -55,6 +56,7 @@ def bundle_facts(env, task):
         "slip_calibration": None if calib is None else {
             "lean": gen.calib_lean.tolist(), "distance": gen.calib_distance.tolist(),
             "cycle_time": gen.calib_cycle_time.tolist()},
+        "slip_com_shift": None if env.ff.com_shift is None else env.ff.com_shift.tolist(),
         "ik": class_to_dict(cfg.ik),
         "max_pitch_deg": float(cfg.termination.max_pitch_deg),
         "max_roll_deg": float(cfg.termination.max_roll_deg),

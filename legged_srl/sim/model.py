@@ -64,6 +64,28 @@ def model_facts(model, cfg):
     }
 
 
+def com_shift(model, cfg, span=(0.08, 0.1)):
+    """(2, 2) A: how far the whole-body CoM moves in the base frame (x, z) per metre of the
+    feedforward's leg deviation, dCoM = A dev, least squares over dev_x in +-span[0] and dev_z in
+    +-span[1] (m, the SLIP's lean, compression and push) with the trunk level."""
+    from ..slip.feedforward import make_feedforward
+
+    ff = make_feedforward(cfg, 1, backend="numpy", kp=model.actuator_gainprm[:, 0])   # its legs' IK only
+    grid = np.array([(x, z) for x in np.linspace(-span[0], span[0], 5) for z in np.linspace(-span[1], span[1], 5)])
+    qadr, _ = joint_qpos_adr(model)
+    data = mujoco.MjData(model)
+    com = []
+    for q in ff.joint_angles(ff.legs_at(np.concatenate([np.zeros((1, 2)), grid]))):
+        data.qpos[:] = default_qpos(model, cfg)
+        data.qpos[0:3] = 0.0
+        data.qpos[qadr] = q
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        com.append(data.subtree_com[1][[0, 2]].copy())
+    com = np.array(com)
+    return np.linalg.lstsq(grid, com[1:] - com[0], rcond=None)[0].T
+
+
 def set_pd_gains(model, facts):
     """Write kp, kd and torque limits (``model_facts`` layout, matched by joint name) into the
     position actuators: a policy runs with the PD it was trained with, whatever the MJCF says now."""

@@ -6,15 +6,34 @@ position minus ((p_m - p_f) - r0), with r0 the stand offset. On the Go2 all four
 move together (pronking; the paper's synchronization reward pairs FL/FR and RL/RR), on the X02 both
 legs. The IK turns foot targets into joint angles; joints the IK does not set keep their default.
 Targets outside the leg's reach saturate at the reach (clamp) instead of raising mid-episode.
+
+The SLIP mass is the robot's whole-body CoM where a ``com_shift`` A is given: bending the legs moves
+the CoM in the base frame by A times the deviation (``sim/model.py: com_shift``, fitted on the
+model), so the legs deviate by (I + A)^-1 times the SLIP's and the CoM, not the base, follows the
+mass (the push's ground impulse is then the SLIP's; ``scripts/reference_check.py``).
+
+A joint PD on position targets lags the push by 0.6-0.9 rad on the Go2 and the push drives
+backward; so in stance each leg also gets the torque -J^T f that makes its foot press the ground
+with its share f of the SLIP's ground force (paper eq. (1)), times ``force_feedforward``, folded
+into the target as tau / kp (the robot's own PD applies it); not in the landing (state 3), where
+the SLIP's cushion, timed by its own touch-down, bounces a robot that landed at another moment.
 """
+import numpy as np
+
 from ..math import namespace
+from .fsm import ACCEL, CONTACT, INIT, RECOVERY
+
+FORCE_STATES = (INIT, CONTACT, ACCEL, RECOVERY)   # the SLIP states whose ground force the legs are driven with
 
 
 class Feedforward:
-    def __init__(self, generator, ik, nominal_feet, ik_joint_index, default_joint_pos):
+    def __init__(self, generator, ik, nominal_feet, ik_joint_index, default_joint_pos, com_shift=None,
+                 kp=None, force_feedforward=0.0):
         """generator: SlipFSM or CosineOscillator; ik: BipedIK/QuadrupedIK; nominal_feet: (legs, 3) default
         foot sites in the base frame; ik_joint_index: (legs, 3) actuator index of each IK output;
-        default_joint_pos: (n_joints,) default angles in actuator order."""
+        default_joint_pos: (n_joints,) default angles in actuator order; com_shift: (2, 2) A or None
+        (the base follows the SLIP mass); kp: (n_joints,) PD stiffness, for force_feedforward (the
+        share of the SLIP's ground force the stance legs are driven with; 0: position targets only)."""
         self.gen = generator
         self.ik = ik
         a = generator.arr
@@ -25,22 +44,61 @@ class Feedforward:
         if len(set(flat)) != len(flat) or max(flat) >= len(default_joint_pos):
             raise ValueError(f"ik_joint_index {self.index} must name distinct actuators < {len(default_joint_pos)}")
         self._flat = a.asarray(flat, dtype=(a.xp.int64 if a.xp.__name__ == "numpy" else a.xp.long))
+        self.com_shift = None if com_shift is None else np.asarray(com_shift, dtype=np.float64).reshape(2, 2)
+        self._leg_map = None if com_shift is None else a.asarray(np.linalg.inv(np.eye(2) + self.com_shift).T)
+        self.force_feedforward = float(force_feedforward)
+        if self.force_feedforward:
+            if kp is None or not hasattr(generator, "force"):
+                raise ValueError("force_feedforward needs the PD's kp and a SLIP generator (control.feedforward = 'slip')")
+            self._kp = a.asarray(kp)
 
     def foot_targets(self, targets):
         """(N, legs, 3) foot targets in the base frame."""
-        xp = namespace(targets.com_pos)
-        dev = (targets.com_pos - targets.foot_pos) - targets.stand_offset  # (N, 2) virtual-leg deviation
+        dev = (targets.com_pos - targets.foot_pos) - targets.stand_offset  # (N, 2) the SLIP leg's deviation
+        return self.legs_at(dev if self._leg_map is None else dev @ self._leg_map)
+
+    def legs_at(self, dev):
+        """(N, legs, 3) foot targets of every leg deviating by dev ((N, 2), x and z) from its stand pose."""
+        xp = namespace(dev)
         d3 = xp.stack([dev[:, 0], 0 * dev[:, 0], dev[:, 1]], -1)
         return self.nominal[None] - d3[:, None, :]
 
     def joint_targets(self, targets):
         """(N, n_joints) a_ff in actuator order."""
-        xp = namespace(targets.com_pos)
-        q_ik = self.ik.solve(self.foot_targets(targets), clamp=True)  # (N, legs, 3)
+        feet = self.foot_targets(targets)
+        out = self.joint_angles(feet)
+        if self.force_feedforward:
+            q_ik = out[:, self._flat].reshape(feet.shape)
+            tau = self.leg_torques(targets, q_ik).reshape(feet.shape[0], -1)
+            out[:, self._flat] = out[:, self._flat] + self.force_feedforward * tau / self._kp[self._flat]
+        return out
+
+    def joint_angles(self, feet):
+        """(N, n_joints) joint angles for (N, legs, 3) foot targets; the IK's joints at their default."""
+        xp = namespace(feet)
+        q_ik = self.ik.solve(feet, clamp=True)  # (N, legs, 3)
         n = q_ik.shape[0]
         out = self.default[None].repeat(n, 0) if xp.__name__ == "numpy" else self.default[None].repeat(n, 1)
         out[:, self._flat] = q_ik.reshape(n, -1)
         return out
+
+    def leg_torques(self, targets, q_ik, eps=1e-3):
+        """(N, legs, 3) joint torques -J^T f making each leg's foot press the ground with its share f of
+        the SLIP's ground force (x, z; 0 in flight and landing); J by central differences of the IK's
+        forward kinematics."""
+        xp = namespace(q_ik)
+        force = self.gen.force(targets.state, targets.com_pos, targets.com_vel, targets.foot_pos)
+        driven = sum(targets.state == s for s in FORCE_STATES) > 0
+        force = xp.where(driven[:, None], force, 0 * force)
+        legs = q_ik.shape[-2]
+        f = xp.stack([force[:, 0], 0 * force[:, 0], force[:, 1]], -1)[:, None, :] / legs   # (N, 1, 3)
+        cols = []
+        for j in range(q_ik.shape[-1]):
+            dq = 0 * q_ik
+            dq[..., j] = eps
+            dp = (self.ik.forward(q_ik + dq) - self.ik.forward(q_ik - dq)) / (2 * eps)   # (N, legs, 3): J[:, j]
+            cols.append(-(dp * f).sum(-1))
+        return xp.stack(cols, -1)
 
     def step(self, dt):
         """Advance the reference by dt; return (targets, a_ff)."""
@@ -48,14 +106,13 @@ class Feedforward:
         return t, self.joint_targets(t)
 
 
-def make_feedforward(cfg, num_envs, backend="torch", device=None, seed=0, calibration=None):
-    """The feedforward of a task config: the generator named by ``control.feedforward`` + the IK.
+def make_feedforward(cfg, num_envs, backend="torch", device=None, seed=0, calibration=None, com_shift=None, kp=None):
+    """The feedforward of a task config: the generator named by ``control.feedforward`` + the IK;
+    com_shift: the model's (``sim/model.py: com_shift``), used where ``slip.whole_body_com``; kp: the
+    PD stiffness per joint, for ``control.force_feedforward`` (needed where it is not 0).
 
     ``feedforward = "none"`` (the RL-only baseline) still builds the SLIP FSM: the rewards track its
     velocity and foot targets; the env then sends the default pose as a_ff instead."""
-    import numpy as np
-
-    from ..ik import make_ik
     from .fsm import SlipFSM
     from .oscillator import CosineOscillator
 
@@ -67,6 +124,16 @@ def make_feedforward(cfg, num_envs, backend="torch", device=None, seed=0, calibr
         gen = CosineOscillator(cfg.slip, num_envs, dist, backend, device, seed)
     else:
         raise ValueError(f"control.feedforward must be 'slip', 'oscillator' or 'none', got {kind!r}")
+    ik, nominal, index, default = legs(cfg)
+    force = float(cfg.control.force_feedforward) if kind == "slip" else 0.0
+    return Feedforward(gen, ik, nominal, index, default, com_shift if cfg.slip.whole_body_com else None,
+                       kp=kp, force_feedforward=force)
+
+
+def legs(cfg):
+    """(ik, nominal feet (legs, 3) in the base frame, IK joint index (legs, 3), default angles) of a task config."""
+    from ..ik import make_ik
+
     names = list(cfg.asset.joint_names)
     default = np.array([cfg.init_state.default_joint_angles.get(n, 0.0) for n in names])
     missing = [j for leg in cfg.ik.joints for j in leg if j not in names]
@@ -74,5 +141,4 @@ def make_feedforward(cfg, num_envs, backend="torch", device=None, seed=0, calibr
         raise ValueError(f"ik.joints {missing} are not actuated joints of {cfg.asset.scene}")
     index = [[names.index(j) for j in leg] for leg in cfg.ik.joints]
     ik = make_ik(cfg.ik)
-    nominal = ik.forward(default[np.array(index)])
-    return Feedforward(gen, ik, nominal, index, default)
+    return ik, ik.forward(default[np.array(index)]), index, default

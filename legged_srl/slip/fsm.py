@@ -11,7 +11,10 @@ force acts in flight (state 2). The states and their transitions (paper §3.2.1-
   -1 init          p_f0 = foot on the ground, p_m0 = p_f0 + r_lean(d): the mass is drawn to the
                    lean pose of the commanded distance d (the CoM ahead of the foot, as in a standing
                    broad jump). Here, as in state 4, the displacement is the vector
-                   (p_m - p_f) - r_target and the ground carries the weight. -> 0 when settled.
+                   (p_m - p_f) - r_target and the ground carries the weight. The target moves from
+                   the stand pose r0 to r_lean over ``lean_ramp_s`` (smoothstep; 0: at once), so the
+                   spring force does not step and the robot can lean without tipping over its soles.
+                   -> 0 when settled.
    0 ground contact  L_0 = |r_lean|: gravity compresses the leg and the spring pushes back.
                    -> 1 when the leg is compressed by at least ``compress_min`` and v_z > 0.
    1 acceleration  L_1 = L_0 + ``push_extension``, stiffer spring: drives the mass up and forward.
@@ -46,7 +49,7 @@ STATES = (-1, 0, 1, 2, 3, 4)
 INIT, CONTACT, ACCEL, FLIGHT, LANDING, RECOVERY = STATES
 PARAM_NAMES = ("mass", "gravity", "stand_height", "stiffness", "damping", "push_extension",
                "compress_min", "takeoff_extension", "landing_lead_s", "settle_pos", "settle_vel",
-               "substeps", "lean_max", "calibration_points", "min_flight_s", "flight_tuck")
+               "substeps", "lean_max", "calibration_points", "min_flight_s", "flight_tuck", "lean_ramp_s")
 
 
 @dataclass
@@ -90,7 +93,7 @@ class SlipFSM:
             if not float(p[name]) > 0:
                 raise ValueError(f"slip.{name} must be > 0, got {p[name]}")
         for name in ("push_extension", "compress_min", "takeoff_extension", "landing_lead_s",
-                     "settle_pos", "settle_vel", "lean_max", "flight_tuck"):
+                     "settle_pos", "settle_vel", "lean_max", "flight_tuck", "lean_ramp_s"):
             if not float(p[name]) >= 0:
                 raise ValueError(f"slip.{name} must be >= 0, got {p[name]}")
         if p["takeoff_extension"] >= p["push_extension"]:
@@ -102,6 +105,7 @@ class SlipFSM:
         self.m, self.g = float(p["mass"]), float(p["gravity"])
         self.h0 = float(p["stand_height"])
         self.tuck = float(p["flight_tuck"])
+        self.lean_ramp = float(p["lean_ramp_s"])
         if self.tuck >= self.h0:
             raise ValueError(f"slip.flight_tuck ({self.tuck}) must be < slip.stand_height ({self.h0}): the leg cannot fold past the mass")
         self.n = int(num_envs)
@@ -214,7 +218,12 @@ class SlipFSM:
         length = xp.sqrt((leg * leg).sum(-1)).clip(1e-6, None)
         n = leg / length[:, None]
         radial = (-k * (length - self.rest_len))[:, None] * n
-        hold = -k[:, None] * (leg - self.r_target)
+        target = self.r_target
+        if self.lean_ramp > 0:   # state -1 eases from the stand pose into the lean
+            w = (self.t_state / self.lean_ramp).clip(0.0, 1.0)
+            w = xp.where(state == INIT, w * w * (3 - 2 * w), 0 * w + 1)[:, None]
+            target = self.r0 + w * (self.r_target - self.r0)
+        hold = -k[:, None] * (leg - target)
         hold = hold + self._weight   # the ground carries the weight
         vector = ((state == INIT) | (state == RECOVERY))[:, None]
         spring = xp.where(vector, hold, radial)

@@ -1,5 +1,5 @@
 # legged_srl deploy bundle: the facts inside policy.onnx's metadata, for people.
-bundle_version: 2
+bundle_version: 3
 task: go2_jump
 robot: go2
 scene: go2/scene_flat.xml
@@ -17,6 +17,7 @@ control_dt: 0.01
 sim_dt: 0.002
 feedforward: slip
 resync_touchdown: true
+force_feedforward: 0.0
 jump_distance: [0.3, 0.3]
 observation:
 - {name: base_lin_vel, size: 3, scale: 1.0, noise: 0.1, start: 0}
@@ -48,6 +49,8 @@ slip:
   stiffness: [2500.0, 2800.0, 2900.0, 0.0, 2500.0, 2500.0]
   substeps: 2
   takeoff_extension: 0.07
+  lean_ramp_s: 0.0
+  whole_body_com: false
 slip_calibration:
   lean: [0.0, 0.0016666666666666668, 0.0033333333333333335, 0.005, 0.006666666666666667, 0.008333333333333333, 0.01, 0.011666666666666667,
     0.013333333333333334, 0.015000000000000001, 0.016666666666666666, 0.018333333333333333, 0.02, 0.021666666666666667, 0.023333333333333334,
@@ -63,6 +66,7 @@ slip_calibration:
     1.7200000000000013, 1.7000000000000013, 1.7100000000000013, 1.7100000000000013, 1.7100000000000013, 1.7100000000000013,
     1.7100000000000013, 1.7100000000000013, 1.7000000000000013, 1.7000000000000013, 1.6900000000000013, 1.6900000000000013,
     1.6900000000000013]
+slip_com_shift: null
 ik:
   hip_pos:
   - [0.1934, 0.0465, 0.0]

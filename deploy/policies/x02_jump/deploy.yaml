@@ -1,5 +1,5 @@
 # legged_srl deploy bundle: the facts inside policy.onnx's metadata, for people.
-bundle_version: 2
+bundle_version: 3
 task: x02_jump
 robot: x02_lite
 scene: x02_lite/scene_flat.xml
@@ -18,6 +18,7 @@ control_dt: 0.01
 sim_dt: 0.002
 feedforward: slip
 resync_touchdown: true
+force_feedforward: 0.0
 jump_distance: [0.2, 0.2]
 observation:
 - {name: base_lin_vel, size: 3, scale: 1.0, noise: 0.1, start: 0}
@@ -49,6 +50,8 @@ slip:
   stiffness: [4000.0, 4500.0, 6500.0, 0.0, 5000.0, 4000.0]
   substeps: 2
   takeoff_extension: 0.03
+  lean_ramp_s: 0.0
+  whole_body_com: false
 slip_calibration:
   lean: [0.0, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05, 0.055, 0.06, 0.065, 0.07, 0.075, 0.08, 0.085,
     0.09, 0.095, 0.1, 0.105, 0.11, 0.115, 0.12]
@@ -62,6 +65,7 @@ slip_calibration:
     1.6500000000000012, 1.6500000000000012, 1.6600000000000013, 1.6500000000000012, 1.6600000000000013, 1.6700000000000013,
     1.6600000000000013, 1.6800000000000013, 1.6700000000000013, 1.6700000000000013, 1.6800000000000013, 1.6900000000000013,
     1.6900000000000013]
+slip_com_shift: null
 ik:
   hip_pos:
   - [0.0, 0.1, -0.09]

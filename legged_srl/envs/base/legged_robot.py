@@ -25,7 +25,7 @@ from ...math import Arrays, quat_rotate_inverse, quat_to_rpy
 from ...sim import default_qpos, load_model
 from ...sim.domain_rand import DomainRandomizer
 from ...sim.factory import make_sim
-from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
+from ...sim.model import com_shift, foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
 from ...slip.feedforward import make_feedforward
 from ...slip.fsm import STATES
 from ...slip.terrain import ground_height, landing_height, on_box
@@ -68,7 +68,8 @@ class LeggedRobot(VecEnv):
         self.foot_radius = t(foot_contact_heights(self.model, cfg.asset.foot_sites))
 
         self.use_feedforward = cfg.control.feedforward != "none"
-        self.ff = make_feedforward(cfg, n, backend="torch", device=dev, seed=seed)
+        self.ff = make_feedforward(cfg, n, backend="torch", device=dev, seed=seed, com_shift=com_shift(self.model, cfg),
+                                   kp=facts["kp"])
         self.dr = DomainRandomizer(cfg.domain_rand, self.sim, self.model.body(cfg.asset.base_body).id, self.dt, seed,
                                    rest_target=self.default_joint_pos)
         self.arr = Arrays("torch", dev)

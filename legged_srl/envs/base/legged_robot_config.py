@@ -27,6 +27,7 @@ class LeggedRobotCfg(BaseConfig):
         k_b_deg = {}                    # joint-name substring -> k_b (paper Table key_parameters), degrees
         feedforward = "slip"            # slip | oscillator | none  (none: RL-only PPO baseline)
         resync_touchdown = True         # the SLIP's flight ends when the robot lands (DESIGN §3)
+        force_feedforward = 0.0         # share of the SLIP's ground force the stance legs push with (slip/feedforward.py)
 
     class commands:
         jump_distance = (0.2, 0.2)      # m per jump, U[lo, hi] sampled at each jump
@@ -49,6 +50,8 @@ class LeggedRobotCfg(BaseConfig):
         calibration_points = 25
         min_flight_s = 0.1              # a robot touch-down ends the reference's flight only after this
         flight_tuck = 0.0               # m the flight leg is drawn up at the apex (feet over a step; fsm.py)
+        lean_ramp_s = 0.0               # s state -1 eases into the lean (0: a step in the spring force; fsm.py)
+        whole_body_com = True           # the SLIP mass is the whole-body CoM, not the base (slip/feedforward.py)
         oscillator_period_s = None      # "w/o FSM" ablation
         oscillator_com_amplitude = None
         oscillator_leg_amplitude = None

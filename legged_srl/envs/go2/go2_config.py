@@ -23,6 +23,8 @@ class Go2JumpCfg(LeggedRobotCfg):
 
     class control(LeggedRobotCfg.control):
         k_b_deg = {"hip": 10.0, "thigh": 30.0, "calf": 60.0}   # paper: 10 / 30 / 60 hip / thigh / knee
+        # the SLIP-only controller (no policy) jumps 6 times in 10 s at 0.8, falls at 0.6 and 1.0 (DR off)
+        force_feedforward = 0.8
 
     class commands(LeggedRobotCfg.commands):
         jump_distance = (0.3, 0.3)

@@ -40,7 +40,12 @@ class X02JumpCfg(LeggedRobotCfg):
         settle_pos = 0.003
         settle_vel = 0.05
         lean_max = 0.12
-        oscillator_period_s = 1.55      # the FSM's cycle at 0.2 m
+        # a stepped lean puts the centre of pressure 0.13 m behind the sole (scripts/reference_check.py)
+        lean_ramp_s = 0.3
+        # with the CoM following the SLIP the X02's legs run into their reach in the push: the ankle
+        # needs 2.7x its torque, the push drives backward (scripts/reference_check.py); the base follows
+        whole_body_com = False
+        oscillator_period_s = 1.75      # the FSM's cycle at 0.2 m
         oscillator_com_amplitude = 0.07
         oscillator_leg_amplitude = 0.06
 
