@@ -156,6 +156,8 @@ class SrlRuntime:
             self.ff.gen.touchdown = np.atleast_1d(np.asarray(touchdown, dtype=bool))
         if landing_height is not None and hasattr(self.ff.gen, "landing_height"):
             self.ff.gen.landing_height = np.broadcast_to(np.asarray(landing_height, dtype=np.float64), (self.num,)).copy()
+        if hasattr(self.ff.gen, "robot_vx"):
+            self.ff.gen.robot_vx = lin_vel[:, 0]   # the estimator's forward speed, for the foot placement
         _, a_ff = self.ff.step(self.dt)
         if not self.use_ff:
             a_ff = np.tile(self.default, (self.num, 1))

@@ -45,3 +45,6 @@ def test_reference_check_exit_code_names_what_is_infeasible(capsys):
     # the X02's reference as mapped today: the push drives backward and the CoP leaves the sole
     assert rc == 1
     assert "infeasible: push impulse x" in out and "infeasible: centre of pressure" in out
+    # the Go2's, with its CoM following the SLIP: feasible
+    assert script("reference_check").main(["--task", "go2_jump"]) == 0
+    assert capsys.readouterr().out.rstrip().endswith("feasible")

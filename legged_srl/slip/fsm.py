@@ -20,7 +20,10 @@ force acts in flight (state 2). The states and their transitions (paper §3.2.1-
    1 acceleration  L_1 = L_0 + ``push_extension``, stiffer spring: drives the mass up and forward.
                    -> 2 when dL (vs. L_0) exceeds ``takeoff_extension``.
    2 flight        no force; the foot follows the mass and swings from its take-off offset to the
-                   landing offset (ahead by ``landing_lead_s`` * v_x, leg at ``stand_height``),
+                   landing offset (ahead by ``landing_lead_s`` * v_x, leg at ``stand_height``;
+                   plus ``placement_gain`` * (the robot's forward speed - v_x) where the env sets
+                   ``robot_vx``: Raibert's foot placement, a robot faster than its SLIP lands its feet
+                   further ahead and is braked, a slower one less),
                    drawn up by ``flight_tuck`` (m) at the apex: up over the rise, back down with the
                    mass's height above touch-down, so the feet clear a step (the box's front face).
                    The foot is massless: the tuck moves the foot targets, not the mass.
@@ -49,7 +52,8 @@ STATES = (-1, 0, 1, 2, 3, 4)
 INIT, CONTACT, ACCEL, FLIGHT, LANDING, RECOVERY = STATES
 PARAM_NAMES = ("mass", "gravity", "stand_height", "stiffness", "damping", "push_extension",
                "compress_min", "takeoff_extension", "landing_lead_s", "settle_pos", "settle_vel",
-               "substeps", "lean_max", "calibration_points", "min_flight_s", "flight_tuck", "lean_ramp_s")
+               "substeps", "lean_max", "calibration_points", "min_flight_s", "flight_tuck", "lean_ramp_s",
+               "placement_gain")
 
 
 @dataclass
@@ -93,7 +97,7 @@ class SlipFSM:
             if not float(p[name]) > 0:
                 raise ValueError(f"slip.{name} must be > 0, got {p[name]}")
         for name in ("push_extension", "compress_min", "takeoff_extension", "landing_lead_s",
-                     "settle_pos", "settle_vel", "lean_max", "flight_tuck", "lean_ramp_s"):
+                     "settle_pos", "settle_vel", "lean_max", "flight_tuck", "lean_ramp_s", "placement_gain"):
             if not float(p[name]) >= 0:
                 raise ValueError(f"slip.{name} must be >= 0, got {p[name]}")
         if p["takeoff_extension"] >= p["push_extension"]:
@@ -155,6 +159,7 @@ class SlipFSM:
         self.last_flight_time = a.zeros(n)
         self.jumps = a.long(n)
         self.touchdown = a.bool(n)          # set by the env: the robot's feet touched down (re-sync)
+        self.robot_vx = None                # set by the env: (N,) the robot's forward speed, for placement_gain
 
     def _sample_command(self, mask):
         lo, hi = self.distance_range
@@ -253,7 +258,11 @@ class SlipFSM:
         xp = self.xp
         fl = self.state == FLIGHT
         s = (self.t_state / self.t_apex.clip(1e-3, None)).clip(0.0, 1.0)
-        r_td = xp.stack([-float(self.params["landing_lead_s"]) * self.vx_takeoff, 0 * s + self.h0], -1)
+        ahead = float(self.params["landing_lead_s"]) * self.vx_takeoff
+        k = float(self.params["placement_gain"])
+        if k and self.robot_vx is not None:
+            ahead = ahead + k * (self.robot_vx - self.vx_takeoff)
+        r_td = xp.stack([-ahead, 0 * s + self.h0], -1)
         r = self.r_takeoff + s[:, None] * (r_td - self.r_takeoff)
         above_td = self.p_m[:, 1] - self.landing_height - self.h0   # the mass over its touch-down height
         if self.tuck > 0:   # 0 at take-off and touch-down, the whole tuck at the apex

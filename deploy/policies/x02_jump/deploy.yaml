@@ -52,6 +52,7 @@ slip:
   takeoff_extension: 0.03
   lean_ramp_s: 0.0
   whole_body_com: false
+  placement_gain: 0.0
 slip_calibration:
   lean: [0.0, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05, 0.055, 0.06, 0.065, 0.07, 0.075, 0.08, 0.085,
     0.09, 0.095, 0.1, 0.105, 0.11, 0.115, 0.12]

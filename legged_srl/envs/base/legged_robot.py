@@ -207,6 +207,8 @@ class LeggedRobot(VecEnv):
             gen.touchdown = touched_down(self.contact)  # seen at the end of the last step
         if self.box is not None and hasattr(gen, "landing_height"):
             gen.landing_height = landing_height(gen, self.cfg.terrain, self.slip_offset[:, 0], self.box.height)
+        if hasattr(gen, "robot_vx"):
+            gen.robot_vx = self.lin_vel_base[:, 0]   # for the flight's foot placement
         self.targets, a_ff = self.ff.step(self.dt)
         self.a_ff = a_ff if self.use_feedforward else self.default_joint_pos.expand_as(a_ff)
         target = torch.clamp(self.a_ff + self.k_b * a_fb, self.joint_lower, self.joint_upper)

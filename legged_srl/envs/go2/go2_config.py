@@ -38,6 +38,8 @@ class Go2JumpCfg(LeggedRobotCfg):
         compress_min = 0.04
         takeoff_extension = 0.07
         landing_lead_s = 0.08
+        # the SLIP controller alone (no policy), DR on: success 0.30 at 0, 0.78 at 0.1, 0.30 at 0.2 (docs/experiments.md)
+        placement_gain = 0.1
         settle_pos = 0.001
         settle_vel = 0.05
         lean_max = 0.04
