@@ -16,9 +16,9 @@ import math
 import numpy as np
 
 from legged_srl import observation
-from legged_srl.ik import make_ik
 from legged_srl.math import quat_to_rpy
 from legged_srl.slip import CosineOscillator, Feedforward, SlipFSM
+from legged_srl.slip.feedforward import legs
 
 META_KEY = "legged_srl"
 BUNDLE_VERSION = 3   # the metadata format this runtime reads (rl/export.py writes it)
@@ -104,9 +104,7 @@ class SrlRuntime:
         else:
             table = None if cal is None else (cal["lean"], cal["distance"], cal["cycle_time"])
             gen = SlipFSM(m["slip"], self.num, dist, backend="numpy", seed=seed, calibration=table)
-        ik = make_ik(m["ik"])
-        index = [[m["joint_names"].index(j) for j in leg] for leg in m["ik"]["joints"]]
-        nominal = ik.forward(self.default[np.array(index)])
+        ik, nominal, index = legs(m["ik"], m["joint_names"], self.default)
         self.use_ff = m["feedforward"] != "none"
         return Feedforward(gen, ik, nominal, index, self.default, m["slip_com_shift"], kp=self.kp,
                            force_feedforward=m["force_feedforward"])

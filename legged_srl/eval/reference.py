@@ -143,7 +143,7 @@ def check_reference(task, cfg, cycles=1, max_steps=600):
     import mujoco
 
     from ..sim import default_qpos, load_model
-    from ..sim.model import com_shift, joint_qpos_adr
+    from ..sim.model import com_shift, foot_geoms, joint_qpos_adr
     from ..slip.feedforward import make_feedforward
 
     m = load_model(cfg)
@@ -157,11 +157,7 @@ def check_reference(task, cfg, cycles=1, max_steps=600):
     p_f0 = gen.targets().foot_pos[0].copy()
     qadr, dadr = joint_qpos_adr(m)
     sites = [m.site(s).id for s in cfg.asset.foot_sites]
-    feet = []
-    for s in sites:
-        body = m.site_bodyid[s]
-        geoms = [g for g in range(m.ngeom) if m.geom_bodyid[g] == body and m.geom_conaffinity[g]]
-        feet.append(min(geoms, key=lambda g: float(np.linalg.norm(m.geom_pos[g] - m.site_pos[s]))))
+    feet = foot_geoms(m, cfg.asset.foot_sites)
     point_feet = all(m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE for g in feet)
     dt = float(cfg.control.control_dt)
 
@@ -188,7 +184,7 @@ def check_reference(task, cfg, cycles=1, max_steps=600):
     qvel = np.zeros((T, m.nv))
     qacc = np.zeros((T, m.nv))
     free = [0, 1, 2]   # level trunk: the rotational rows stay 0
-    for name, src, dst in (("pos", free, free), ("joint", qadr, dadr)):
+    for src, dst in ((free, free), (qadr, dadr)):
         x = qs[:, src]
         qvel[:, dst] = (x[2:] - x[:-2]) / (2 * dt)
         qacc[:, dst] = (x[2:] - 2 * x[1:-1] + x[:-2]) / dt ** 2

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 
 from .. import ROBOTS_DIR
+from ..slip.feedforward import default_angles
 
 JOINT_SUFFIXES = ("", "_joint")   # the task's joint J is a model's joint named J or J_joint
 
@@ -44,8 +45,7 @@ def default_qpos(model, cfg):
     q[0:3] = [0.0, 0.0, float(cfg.init_state.base_height)]
     q[3:7] = [1.0, 0.0, 0.0, 0.0]
     qadr, _ = joint_qpos_adr(model)
-    for i, name in enumerate(cfg.asset.joint_names):
-        q[qadr[i]] = cfg.init_state.default_joint_angles.get(name, 0.0)
+    q[qadr] = default_angles(cfg)
     return q
 
 
@@ -54,7 +54,7 @@ def model_facts(model, cfg):
     jids = model.actuator_trnid[:, 0]
     return {
         "joint_names": list(cfg.asset.joint_names),
-        "default_joint_pos": [float(cfg.init_state.default_joint_angles.get(n, 0.0)) for n in cfg.asset.joint_names],
+        "default_joint_pos": default_angles(cfg).tolist(),
         "kp": model.actuator_gainprm[:, 0].tolist(),
         "kd": (-model.actuator_biasprm[:, 2]).tolist(),
         "torque_limit": model.actuator_forcerange[:, 1].tolist(),
@@ -97,9 +97,9 @@ def set_pd_gains(model, facts):
         model.actuator_forcerange[a] = (-tau, tau)
 
 
-def foot_contact_heights(model, foot_sites):
-    """Per foot site: its height above the ground when the foot rests on it (sphere radius, or 0
-    for a sole site)."""
+def foot_geoms(model, foot_sites):
+    """Per foot site: its collision geom, the colliding geom of its body nearest the site (the foot,
+    not another geom of the body: a calf's)."""
     sites = [model.site(i).name for i in range(model.nsite)]
     missing = [name for name in foot_sites if name not in sites]
     if missing:
@@ -110,10 +110,16 @@ def foot_contact_heights(model, foot_sites):
         geoms = [g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_conaffinity[g]]
         if not geoms:
             raise ValueError(f"foot site {name!r}: its body has no colliding geom")
-        site_pos = model.site_pos[model.site(name).id]   # the foot, not another geom of its body (a calf's)
-        g = min(geoms, key=lambda g: float(np.linalg.norm(model.geom_pos[g] - site_pos)))
-        out.append(float(model.geom_size[g, 0]) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE else 0.0)
-    return np.array(out)
+        site_pos = model.site_pos[model.site(name).id]
+        out.append(min(geoms, key=lambda g: float(np.linalg.norm(model.geom_pos[g] - site_pos))))
+    return out
+
+
+def foot_contact_heights(model, foot_sites):
+    """Per foot site: its height above the ground when the foot rests on it (sphere radius, or 0
+    for a sole site)."""
+    return np.array([float(model.geom_size[g, 0]) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE else 0.0
+                     for g in foot_geoms(model, foot_sites)])
 
 
 def load_user_model(path, cfg):

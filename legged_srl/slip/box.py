@@ -90,13 +90,13 @@ class Crossings(NamedTuple):
 def curriculum_crossings(cfg):
     """``face_crossing`` of every level of a box task config's curriculum, the real feet at the
     stand pose's offsets (the feedforward's nominal feet)."""
-    from .feedforward import legs
+    from .feedforward import default_angles, legs
 
     t, dt = cfg.terrain, cfg.control.control_dt
     gen = SlipFSM(cfg.slip, 1, tuple(cfg.commands.jump_distance), backend="numpy")
     levels = int(t.box_levels)
     heights = level_heights(t, levels)
     k_rows, leans, dists = reference_levels(gen, t, levels, dt)
-    feet_x = legs(cfg)[1][:, 0]
+    feet_x = legs(cfg.ik, cfg.asset.joint_names, default_angles(cfg))[1][:, 0]
     clearance, touchdown = face_crossing(gen.params, k_rows, leans, dists, heights, t, feet_x, dt)
     return Crossings(k_rows, dists, heights, feet_x, clearance, touchdown)

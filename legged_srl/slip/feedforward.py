@@ -124,21 +124,28 @@ def make_feedforward(cfg, num_envs, backend="torch", device=None, seed=0, calibr
         gen = CosineOscillator(cfg.slip, num_envs, dist, backend, device, seed)
     else:
         raise ValueError(f"control.feedforward must be 'slip', 'oscillator' or 'none', got {kind!r}")
-    ik, nominal, index, default = legs(cfg)
+    default = default_angles(cfg)
+    ik, nominal, index = legs(cfg.ik, cfg.asset.joint_names, default)
     force = float(cfg.control.force_feedforward) if kind == "slip" else 0.0
     return Feedforward(gen, ik, nominal, index, default, com_shift if cfg.slip.whole_body_com else None,
                        kp=kp, force_feedforward=force)
 
 
-def legs(cfg):
-    """(ik, nominal feet (legs, 3) in the base frame, IK joint index (legs, 3), default angles) of a task config."""
+def legs(ik_cfg, joint_names, default_joint_pos):
+    """(ik, nominal feet (legs, 3) in the base frame at the default angles, IK joint index (legs, 3))
+    of an ``ik`` config (object or dict) over the actuated joints ``joint_names``."""
     from ..ik import make_ik
 
-    names = list(cfg.asset.joint_names)
-    default = np.array([cfg.init_state.default_joint_angles.get(n, 0.0) for n in names])
-    missing = [j for leg in cfg.ik.joints for j in leg if j not in names]
+    names = list(joint_names)
+    joints = ik_cfg["joints"] if isinstance(ik_cfg, dict) else ik_cfg.joints
+    missing = [j for leg in joints for j in leg if j not in names]
     if missing:
-        raise ValueError(f"ik.joints {missing} are not actuated joints of {cfg.asset.scene}")
-    index = [[names.index(j) for j in leg] for leg in cfg.ik.joints]
-    ik = make_ik(cfg.ik)
-    return ik, ik.forward(default[np.array(index)]), index, default
+        raise ValueError(f"ik.joints {missing} are not actuated joints; those are {names}")
+    index = [[names.index(j) for j in leg] for leg in joints]
+    ik = make_ik(ik_cfg)
+    return ik, ik.forward(np.asarray(default_joint_pos, dtype=np.float64)[np.array(index)]), index
+
+
+def default_angles(cfg):
+    """(n_joints,) the task's default joint angles in actuator order (0 where it names none)."""
+    return np.array([float(cfg.init_state.default_joint_angles.get(n, 0.0)) for n in cfg.asset.joint_names])
