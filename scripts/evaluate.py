@@ -1,8 +1,8 @@
-"""Evaluate a policy: N trials with domain randomization, on the training backend and in sim2sim
+"""Evaluate a policy: N episodes with domain randomization, on the training backend and in sim2sim
 side by side; write JSON, a Markdown table and the paper's figures (PNG).
 
-    python scripts/evaluate.py --task go2_jump --trials 1000             # the shipped bundle
-    python scripts/evaluate.py --task x02_jump --load_run RUN --trials 200 --out logs/eval/x02
+    python scripts/evaluate.py --task go2_jump --episodes 200            # the shipped bundle
+    python scripts/evaluate.py --task x02_jump --load_run RUN --episodes 200 --out logs/eval/x02
     python scripts/evaluate.py --table performance --robot go2            # paper Table performance
     python scripts/evaluate.py --table performance --robot go2 --methods rlonly nofsm   # only those rows
 
@@ -10,8 +10,10 @@ With --table performance it trains what is missing (runs perf_<method>_s<seed> u
 logs/<task>/; existing ones are reused), exports, evaluates in sim2sim and prints our numbers beside
 the paper's (legged_srl/eval/table.py).
 
-A trial is one 10 s episode; it succeeds if the robot never exceeds 30 deg pitch or roll. Jumps are
-counted per episode (flights with every foot off the ground). The training backend runs the bundle's
+An episode lasts 10 s; the robot falls when it exceeds 30 deg pitch or roll ("survival": no fall). A
+trial is one commanded jump, as in the paper; it succeeds when the robot lands a jump and has not
+fallen by the next one ("success rate", legged_srl/eval/metrics.py). Jumps are flights with every foot
+off the ground. The training backend runs the bundle's
 ONNX policy in the training env at the physics step and with the feedforward it trained with (its
 noisy observation, auto-reset off for the trial); sim2sim runs it through the deploy runtime in plain
 MuJoCo at 1 kHz.
@@ -31,19 +33,19 @@ PAPER = {"x02": {"success": 0.985, "peak_velocity": 2.011, "jump_height": 0.127,
          "go2": {"success": 0.998}}
 
 
-def train_backend_cfg(task, meta, trials, domain_rand):
-    """The training env's config for a bundle's trials (``legged_srl.eval.rollout``): its task at the
+def train_backend_cfg(task, meta, episodes, domain_rand):
+    """The training env's config for a bundle's episodes (``legged_srl.eval.rollout``): its task at the
     physics step and with the feedforward the policy trained with (the bundle's)."""
     from legged_srl.eval.rollout import eval_env_cfg
 
     cfg, _ = task_registry.get_cfgs(task)
     cfg.sim.dt = float(meta["sim_dt"])
     cfg.control.feedforward = meta["feedforward"]
-    return eval_env_cfg(cfg, trials, domain_rand)
+    return eval_env_cfg(cfg, episodes, domain_rand)
 
 
-def train_backend_trials(task, meta, bundle, trials, domain_rand, sim, device, seed):
-    """The bundle's ONNX policy in the training env for one episode of ``trials`` worlds, with the
+def train_backend_episodes(task, meta, bundle, episodes, domain_rand, sim, device, seed):
+    """The bundle's ONNX policy in the training env for one episode of ``episodes`` worlds, with the
     bundle's PD."""
     import numpy as np
     import onnxruntime as ort
@@ -52,7 +54,7 @@ def train_backend_trials(task, meta, bundle, trials, domain_rand, sim, device, s
     from legged_srl.eval.metrics import env_recorder, record_env_step
     from legged_srl.eval.rollout import make_eval_env
 
-    env = make_eval_env(task, train_backend_cfg(task, meta, trials, domain_rand), meta, sim, device, seed)
+    env = make_eval_env(task, train_backend_cfg(task, meta, episodes, domain_rand), meta, sim, device, seed)
     sess = ort.InferenceSession(os.path.join(bundle, "policy.onnx"), providers=["CPUExecutionProvider"])
     rec = env_recorder(env)
     obs = env.get_observations()
@@ -69,7 +71,8 @@ def main(argv=None):
     p.add_argument("--bundle", help="bundle folder (default deploy/policies/<task>)")
     p.add_argument("--load_run", help="evaluate a training run instead: exports its checkpoint first")
     p.add_argument("--checkpoint", type=int, default=-1)
-    p.add_argument("--trials", type=positive(int), default=1000)
+    p.add_argument("--episodes", type=positive(int), default=200,
+                   help="10 s episodes per evaluation (about 6 commanded jumps, trials, each)")
     p.add_argument("--no_domain_rand", action="store_true")
     p.add_argument("--sim", choices=("auto", "warp", "mujoco"), default="auto", help="training backend")
     p.add_argument("--device")
@@ -111,17 +114,17 @@ def main(argv=None):
         except RuntimeError as e:
             p.error(str(e))
     try:
-        runtime = open_runtime(bundle, env_cfg, args.trials, args.seed)
+        runtime = open_runtime(bundle, env_cfg, args.episodes, args.seed)
     except BundleError as e:
         p.error(str(e))
     meta = runtime.meta
     dr = not args.no_domain_rand
-    m_train, rec_train, backend, train_dt = train_backend_trials(args.task, meta, bundle, args.trials, dr, args.sim,
+    m_train, rec_train, backend, train_dt = train_backend_episodes(args.task, meta, bundle, args.episodes, dr, args.sim,
                                                                  device, args.seed)
-    m_s2s, rec_s2s = run_sim2sim(runtime, env_cfg, args.trials, 10.0, dr, args.seed)
+    m_s2s, rec_s2s = run_sim2sim(runtime, env_cfg, args.episodes, 10.0, dr, args.seed)
     s_train, s_s2s = summarize(m_train), summarize(m_s2s)
     paper = PAPER.get(meta["robot"].split("_")[0], {})
-    head = f"{args.task}: {args.trials} trials x 10 s, DR {'on' if dr else 'off'}"
+    head = f"{args.task}: {args.episodes} episodes x 10 s ({s_s2s['trials']:.0f} trials in sim2sim), DR {'on' if dr else 'off'}"
     lines = [f"| {head} | training backend ({backend}, {train_dt * 1e3:g} ms step) | sim2sim (MuJoCo 1 kHz) | paper |",
              "|---|---|---|---|"]
     nan = float("nan")
@@ -136,7 +139,7 @@ def main(argv=None):
     with open(os.path.join(out, "eval.md"), "w") as fh:
         fh.write(md + "\n")
     with open(os.path.join(out, "eval.json"), "w") as fh:
-        json.dump({"task": args.task, "bundle": bundle, "trials": args.trials, "domain_rand": dr,
+        json.dump({"task": args.task, "bundle": bundle, "episodes": args.episodes, "domain_rand": dr,
                    "training_backend": {"sim": backend, "sim_dt": train_dt, "summary": s_train},
                    "sim2sim": {"summary": s_s2s}, "paper": paper}, fh, indent=1)
     files = trace_plots(out, {f"training ({backend})": rec_train.trace, "sim2sim": rec_s2s.trace}, args.task)
@@ -154,14 +157,14 @@ def performance(p, args, device):
     try:
         rows, md = performance_table(os.path.join(LOGS_DIR, train_cfg.runner.experiment_name), args.robot,
                                      args.seeds, args.max_iterations or train_cfg.runner.max_iterations,
-                                     args.num_envs, args.trials, device, parallel=args.parallel, methods=args.methods)
+                                     args.num_envs, args.episodes, device, parallel=args.parallel, methods=args.methods)
     except RuntimeError as e:
         p.error(str(e))
     print(md)
     with open(os.path.join(out, "performance.md"), "w") as fh:
         fh.write(md + "\n")
     with open(os.path.join(out, "performance.json"), "w") as fh:
-        json.dump({"robot": args.robot, "trials": args.trials, "rows": rows}, fh, indent=1)
+        json.dump({"robot": args.robot, "episodes": args.episodes, "rows": rows}, fh, indent=1)
     print(f"wrote {out}/performance.json, performance.md")
     return 0
 

@@ -99,7 +99,7 @@ def main(argv=None):
     noise += f", {conditions.title()}" if conditions.title() else ""
     model = f", model {args.model}" if args.model else ""
     model += ", SLIP controller alone (k_b = 0)" if args.slip_only else ""
-    print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s, plain MuJoCo "
+    print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s ({s['trials']:.0f} trials), plain MuJoCo "
                    f"{round(1.0 / args.physics_dt)} Hz{model}, DR {dr}{noise}"))
     if args.json:
         with open(args.json, "w") as f:

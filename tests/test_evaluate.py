@@ -8,7 +8,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def test_evaluate_writes_outputs(tmp_path):
-    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "evaluate.py"), "--task", "go2_jump", "--trials", "5",
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "evaluate.py"), "--task", "go2_jump", "--episodes", "5",
                         "--device", "cpu", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]
     files = set(os.listdir(tmp_path))
@@ -17,7 +17,9 @@ def test_evaluate_writes_outputs(tmp_path):
     for side in ("training_backend", "sim2sim"):
         s = data[side]["summary"]
         assert 0.0 <= s["success"] <= 1.0 and s["jump_distance_commanded"] == s["jump_distance_commanded"]
-    assert "| success rate |" in (tmp_path / "eval.md").read_text()
+        assert s["trials"] >= 5 * 5 and s["survival"] == 1.0   # ~6 commanded jumps per 10 s episode
+    md = (tmp_path / "eval.md").read_text()
+    assert "| success rate (trials: commanded jumps landed, no fall) |" in md and "| survival" in md
     assert (tmp_path / "velocity.png").stat().st_size > 10_000
     # the training backend runs at the physics step the bundle's policy trained at
     import yaml
@@ -58,18 +60,62 @@ def test_the_eval_env_runs_the_policys_pd():
     assert [m.actuator_gainprm[0, 0] for m in env.sim.models] == [other["kp"][0]] * 2
 
 
-def test_converged_iteration_needs_the_length_to_stay_above_950():
-    from legged_srl.eval.curves import converged_iteration
+def test_convergence_needs_the_length_above_950_and_a_stable_reward():
+    from legged_srl.eval.curves import REWARD_WINDOW, converged_iteration, jumping_iteration
 
-    assert converged_iteration([0, 1, 2, 3, 4], [500, 960, 940, 970, 990]) == 3
-    assert converged_iteration([0, 1, 2], [960, 970, 900]) is None
-    assert converged_iteration([], []) is None
+    flat = lambda n: [1.0] * n  # noqa: E731
+    assert converged_iteration([0, 1, 2, 3, 4], [500, 960, 940, 970, 990], flat(5)) == 3
+    assert converged_iteration([0, 1, 2], [960, 970, 900], flat(3)) is None
+    assert converged_iteration([], [], []) is None
+    # the length holds from iteration 0, the reward climbs 1 -> 2 until iteration 20, then stays:
+    # converged once the 10-iteration mean is within 10 % of the final 2.0 (mean >= 1.8)
+    it = list(range(40))
+    reward = [1.0 + min(i, 20) / 20 for i in it]
+    smooth = [sum(reward[max(0, i - REWARD_WINDOW + 1):i + 1]) / len(reward[max(0, i - REWARD_WINDOW + 1):i + 1]) for i in it]
+    expected = next(i for i in it if smooth[i] >= 1.8)
+    assert 15 < expected < 25 and converged_iteration(it, [990] * 40, reward) == expected
+    # a policy that stands: long episodes, never 5 jumps per episode
+    assert jumping_iteration([0, 1, 2, 3], [0.0, 4.9, 5.0, 6.0]) == 2
+    assert jumping_iteration([0, 1], [0.0, 1.0]) is None
+
+
+def test_success_counts_commanded_jumps_landed_without_a_fall():
+    """Trials: one per reference take-off (entry into state 2). World 0 jumps each time and stays up
+    (3 of 3); world 1 stands (0 of 3: the last trial, still open and undecided, is left out);
+    world 2 lands twice, then falls in its third trial (2 of 3, and the jump commanded after the
+    fall fails too: 2 of 4); world 3 lands its first jump but falls before the second is
+    commanded (0 of 1, then 0 of 3)."""
+    import math
+
+    import numpy as np
+
+    from legged_srl.eval.metrics import EpisodeRecorder, summarize
+
+    n, steps = 4, 400
+    rec = EpisodeRecorder(n, 0.01, np.zeros((n, 2)), 30.0, 30.0)
+    level, fallen = [1.0, 0.0, 0.0, 0.0], [math.cos(0.4), math.sin(0.4), 0.0, 0.0]
+    z2, z3, feet = np.zeros((n, 2)), np.zeros((n, 3)), np.zeros((n, 4, 3))
+    for k in range(steps):
+        phase = k % 100   # the reference takes off at steps 20, 120, 220, 320 (flight for 20 steps)
+        ref = np.full(n, 2 if 20 <= phase < 40 else 1)
+        air = np.array([25 <= phase < 45, False, 25 <= phase < 45, 25 <= phase < 45])   # robot flights: 20 steps
+        quat = np.tile(level, (n, 1))
+        if k >= 250:
+            quat[2] = fallen
+        if k >= 100:
+            quat[3] = fallen
+        rec.update(quat, z3, z3, z2, z2, feet, feet, np.tile(~air[:, None], (1, 4)), np.zeros(n), ref)
+    m = rec.results()
+    # world 0: 4 take-offs, the last one's landing at step 345 decides it; world 1: 3 decided, the 4th open
+    assert m["trials"].tolist() == [4, 3, 4, 4] and m["trials_ok"].tolist() == [4, 0, 2, 0]
+    assert m["survival"].tolist() == [1.0, 1.0, 0.0, 0.0]
+    assert summarize(m)["success"] == 6 / 15 and summarize(m)["trials"] == 15
 
 
 def test_performance_table_trains_what_is_missing_then_reuses(tmp_path):
     logs, out = tmp_path / "logs", tmp_path / "out"
     cmd = [sys.executable, os.path.join(ROOT, "scripts", "evaluate.py"), "--table", "performance", "--robot", "go2",
-           "--seeds", "1", "--max_iterations", "2", "--num_envs", "8", "--trials", "2", "--device", "cpu", "--out", str(out)]
+           "--seeds", "1", "--max_iterations", "2", "--num_envs", "8", "--episodes", "2", "--device", "cpu", "--out", str(out)]
     env = {**os.environ, "LEGGED_SRL_LOGS": str(logs)}
     r = subprocess.run(cmd + ["--parallel", "2"], capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
     assert r.returncode == 0, r.stderr[-2000:]
@@ -84,12 +130,14 @@ def test_performance_table_trains_what_is_missing_then_reuses(tmp_path):
         assert all(0.0 <= s <= 1.0 for s in x["success"]) and len(x["success"]) == 1
         assert len(x["jumps_per_episode"]) == 1 and len(x["distance_per_jump"]) == 1
         assert x["training_steps"] == ([] if x["key"] == "sliponly" else [None])   # 2 iterations: not reached
+        assert x["jumping_steps"] == x["training_steps"] and len(x["survival"]) == len(x["trials"]) == 1
     md = (out / "performance.md").read_text()
     for x, line in zip(rows, md.splitlines()[2:]):   # the table prints the JSON's numbers, row by row
         cells = [c.strip() for c in line.strip("|").split("|")]
-        assert cells[3] == f"{x['success'][0]:.3f}" and cells[5] == f"{x['jumps_per_episode'][0]:.1f}", (x, line)
+        assert cells[4] == f"{x['success'][0]:.3f}" and cells[7] == f"{x['jumps_per_episode'][0]:.1f}", (x, line)
+        assert cells[6] == f"{x['survival'][0]:.3f}", (x, line)
     assert "| SRL |" in md and "| 0.998 |" in md and "no training" in md and "distance per jump" in md
-    assert all(line.count("|") == 8 for line in md.splitlines())   # 7 columns in every row
+    assert all(line.count("|") == 10 for line in md.splitlines())   # 9 columns in every row
     # a second call takes the existing runs instead of training again
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)
     assert r.returncode == 0 and "training go2_jump" not in r.stdout and r.stdout.count("using ") == 4
@@ -125,7 +173,7 @@ def test_box_landing_counts_only_robots_that_reach_the_top_and_stay_up():
     z2, z3 = np.zeros((n, 2)), np.zeros((n, 3))
     feet = np.zeros((n, 4, 3))
     for quat, on_box in ((level, [True, True, False]), (tilted, [True, False, False])):
-        rec.update(quat, z3, z3, z2, z2, feet, feet, np.ones((n, 4), dtype=bool), np.zeros(n),
+        rec.update(quat, z3, z3, z2, z2, feet, feet, np.ones((n, 4), dtype=bool), np.zeros(n), np.zeros(n),
                    on_box=np.array(on_box))
     assert rec.results()["box_landed"].tolist() == [1.0, 0.0, 0.0]
 
@@ -168,13 +216,16 @@ def test_training_steps_follow_a_run_through_its_resumes(tmp_path):
             start = 0 if src is None else 3
             for i, v in enumerate(lengths):
                 w.add_scalar("Train/mean_episode_length", v, start + i)
+                w.add_scalar("Train/mean_reward", 1.0, start + i)
+                w.add_scalar("/jump/per_episode", 5.0 if v > 900 else 1.0, start + i)
             w.close()
             (d / "config.yaml").write_text(yaml.safe_dump({**cfg, "resumed_from": src}))
         assert resume_chain(str(second)) == [str(first), str(second)]
         assert resume_chain(str(first)) == [str(first)]
         # "dip": 940 at iteration 6, after the warm-up (3, 4), counts; "warmup": > 950 from 2 on
-        reached, trained = run_steps(str(second))
+        reached, jumping, trained = run_steps(str(second))
         assert reached == (expected + 1) * 20, case
+        assert jumping == (2 + 1) * 20, case   # 5 jumps first at iteration 2, in the first sitting
         assert trained == (3 + len(resumed)) * 20, case   # iterations 0 .. 2 + len(resumed)
         assert run_steps(str(first))[0] == (2 + 1) * 20
 

@@ -115,7 +115,7 @@ def test_a_logs_folder_that_cannot_be_made_is_a_one_line_error(script, logs, tmp
         (tmp_path / "A_FILE").write_text("a file, not a folder")
         logs = str(tmp_path / logs)
     args = ["--task", "go2_jump", "--device", "cpu"] + (["--num_envs", "4", "--max_iterations", "1"]
-                                                         if script == "train.py" else ["--trials", "1"])
+                                                         if script == "train.py" else ["--episodes", "1"])
     r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", script), *args], capture_output=True, text=True,
                        timeout=300, cwd=ROOT, env={**os.environ, "LEGGED_SRL_LOGS": logs})
     err = r.stderr.strip().splitlines()

@@ -4,7 +4,12 @@ import os
 from ..rl.checkpoints import read_run_config
 
 EPISODE_LENGTH = "Train/mean_episode_length"
-CONVERGED_LENGTH = 950   # paper §4: converged = mean episode length consistently above 950 of 1000
+MEAN_REWARD = "Train/mean_reward"
+JUMPS = "/jump/per_episode"
+CONVERGED_LENGTH = 950   # paper §4: converged = mean episode length consistently above 950 of 1000 ...
+REWARD_WINDOW = 10       # ... and the reward stable: its mean over this many iterations ...
+REWARD_STABLE_FRAC = 0.1  # ... within this share of the last such mean, from then on
+MIN_JUMPS = 5            # the second criterion: the first iteration with this many jumps per episode
 
 
 def read_run(dirs, tags=(EPISODE_LENGTH,), require=True, starts=None):
@@ -53,13 +58,25 @@ def resume_chain(run_dir):
     return chain
 
 
-def converged_iteration(iterations, lengths, threshold=CONVERGED_LENGTH):
-    """The first iteration from which the mean episode length stays above threshold to the end of
-    the log; None if it never does."""
+def converged_iteration(iterations, lengths, rewards, threshold=CONVERGED_LENGTH):
+    """The paper's convergence: the first iteration from which, to the end of the log, the mean
+    episode length stays above threshold and the reward is stable (its REWARD_WINDOW-iteration
+    mean within REWARD_STABLE_FRAC of the last one's); None if it never does. ``rewards`` go with
+    ``iterations``."""
+    if not len(iterations):
+        return None
+    smooth = [sum(rewards[max(0, i - REWARD_WINDOW + 1):i + 1]) / len(rewards[max(0, i - REWARD_WINDOW + 1):i + 1])
+              for i in range(len(rewards))]
+    final = smooth[-1]
     first = None
-    for it, v in zip(iterations, lengths):
-        if v > threshold:
+    for it, v, r in zip(iterations, lengths, smooth):
+        if v > threshold and abs(r - final) <= REWARD_STABLE_FRAC * abs(final):
             first = it if first is None else first
         else:
             first = None
     return first
+
+
+def jumping_iteration(iterations, jumps, min_jumps=MIN_JUMPS):
+    """The first iteration whose finished episodes made >= min_jumps jumps on average; None if none."""
+    return next((it for it, j in zip(iterations, jumps) if j >= min_jumps), None)

@@ -7,13 +7,20 @@ import numpy as np
 
 from ..contact import JumpTracker
 from ..math import Arrays, quat_to_rpy
+from ..slip.fsm import FLIGHT
 from ..slip.terrain import on_box
 
 
 class EpisodeRecorder:
-    """Per-episode metrics. Fed once per control step; an episode fails at its first |pitch| or
-    |roll| over the limit (or a non-finite state) and is not counted after that. A jump's distance is
-    set beside the command the reference had then."""
+    """Per-episode metrics. Fed once per control step; an episode falls at its first |pitch| or
+    |roll| over the limit (or a non-finite state) and is not counted after that ("survival": no fall).
+    A jump's distance is set beside the command the reference had then.
+
+    "success" counts trials as the paper does: a trial is one commanded jump, from the reference's
+    take-off (its entry into state 2, flight) to the next one; it succeeds when the robot lands a jump
+    in it and has not fallen by its end. Jumps commanded after a fall fail; the last trial counts
+    only once the robot landed or fell in it (the episode may end before its landing). A robot that
+    stands scores 0."""
 
     def __init__(self, n, dt, offset, max_pitch_deg, max_roll_deg, trace_env=0):
         self.n, self.dt, self.offset = n, float(dt), np.asarray(offset, dtype=np.float64)
@@ -25,14 +32,18 @@ class EpisodeRecorder:
         self.jump = None   # a JumpTracker from the first update (the CoM's start)
         self.dist_cmd, self.dist_got = [], []
         self.trace_env = trace_env
+        self.trials, self.trials_ok = np.zeros(n), np.zeros(n)
+        self.trial_open, self.trial_landed = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        self.ref_flight = None   # (N,) the reference was in flight at the last step
         self.on_box = None   # (N,) reached the box top, once update() is given on_box (box jump)
         self.trace = {k: [] for k in ("t", "vx", "vx_target", "vz", "vz_target", "pos_err", "foot_err", "com_z",
                                       "com_z_target")}
 
     def update(self, base_quat, com, com_vel, slip_com, slip_vel, feet_base, foot_targets, feet_down, command,
-               on_box=None):
-        """on_box: (N,) every foot down on the box top (box jump); an episode that gets there and
-        does not fall counts as a box landing."""
+               ref_state, on_box=None):
+        """ref_state: (N,) the reference's state (``SlipTargets.state``; 2 is flight); on_box: (N,)
+        every foot down on the box top (box jump); an episode that gets there and does not fall
+        counts as a box landing."""
         a = lambda x: np.asarray(x, dtype=np.float64)  # noqa: E731
         base_quat, com, com_vel, slip_com, slip_vel = a(base_quat), a(com), a(com_vel), a(slip_com), a(slip_vel)
         feet_base, foot_targets, command = a(feet_base), a(foot_targets), a(command)
@@ -59,6 +70,7 @@ class EpisodeRecorder:
             self.on_box = seen | (np.asarray(on_box, dtype=bool) & al)
         air = ~np.asarray(feet_down, dtype=bool).any(-1) & al
         landed, distance = self.jump.update(air, com, com_vel, self.dt, alive=al)
+        self._trials(np.asarray(ref_state) == FLIGHT, landed)
         for i in np.nonzero(landed)[0]:
             self.dist_cmd.append(float(command[i]))
             self.dist_got.append(float(distance[i]))
@@ -69,15 +81,33 @@ class EpisodeRecorder:
         tr["pos_err"].append(pe[e] if al[e] else np.nan); tr["foot_err"].append(fe[e] if al[e] else np.nan)  # noqa: E702
         tr["com_z"].append(com[e, 2]); tr["com_z_target"].append(slip_com[e, 1] + self.offset[e, 1])  # noqa: E702
 
+    def _trials(self, ref_flight, landed):
+        commanded = ref_flight & ~(self.ref_flight if self.ref_flight is not None else ref_flight)
+        self.ref_flight = ref_flight
+        self.trial_landed |= landed & self.trial_open
+        ends = commanded & self.trial_open   # the next jump is commanded: the open trial ends
+        self.trials += ends
+        self.trials_ok += ends & self.trial_landed & self.alive
+        self.trial_open |= commanded
+        self.trial_landed &= ~commanded
+
+    def trial_counts(self):
+        """(trials, successful trials) per episode so far, the open trial counted once it is decided."""
+        decided = self.trial_open & (self.trial_landed | ~self.alive)
+        return self.trials + decided, self.trials_ok + (decided & self.trial_landed & self.alive)
+
     def results(self):
         c = {k: np.array(v) for k, v in self.cols.items()}
+        trials, ok = self.trial_counts()
         with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             mean_vx, mean_vt = np.nanmean(c["vx"], 0), np.nanmean(c["vx_target"], 0)
             vel_err = 100.0 * (mean_vx - mean_vt) / np.abs(mean_vt)
             jumps = self.jump.summary()
             out = {
-                "success": (self.fell_at < 0).astype(float),
+                "success": np.where(trials > 0, ok / np.maximum(trials, 1), np.nan),
+                "trials": trials, "trials_ok": ok,
+                "survival": (self.fell_at < 0).astype(float),
                 "episode_s": np.where(self.fell_at < 0, self.steps, self.fell_at) * self.dt,
                 "jumps": jumps["jumps"].copy(),
                 "jump_height": np.where(jumps["jumps"] > 0, jumps["apex"], np.nan),
@@ -108,7 +138,8 @@ def record_env_step(rec, env):
     c = lambda x: x[:n].detach().cpu().numpy()  # noqa: E731
     top = on_box(env.contact, env.feet_world[..., 0], env.cfg.terrain)
     rec.update(c(env.base_quat), c(env.com_pos), c(env.com_vel), c(t.com_pos), c(t.com_vel), c(env.feet_base),
-               c(env.ff.foot_targets(t)), c(env.contact), c(env.ff.gen.command), on_box=None if top is None else c(top))
+               c(env.ff.foot_targets(t)), c(env.contact), c(env.ff.gen.command), c(t.state),
+               on_box=None if top is None else c(top))
 
 
 class RewardByState:
@@ -143,7 +174,8 @@ class RewardByState:
         return "\n".join(lines)
 
 
-METRIC_ROWS = [("success rate", "success", "{:.3f}"), ("jumps / episode", "jumps", "{:.2f}"),
+METRIC_ROWS = [("success rate (trials: commanded jumps landed, no fall)", "success", "{:.3f}"),
+               ("survival (episodes without a fall)", "survival", "{:.3f}"), ("jumps / episode", "jumps", "{:.2f}"),
                ("jump height (m)", "jump_height", "{:.3f}"), ("flight time (s)", "flight_time", "{:.3f}"),
                ("peak velocity (m/s)", "peak_velocity", "{:.3f}"),
                ("body-position error mean (m)", "body_pos_err_mean", "{:.3f}"),
@@ -165,6 +197,9 @@ def summarize(metrics):
             continue
         v = np.asarray(metrics[key], dtype=np.float64)
         out[key] = float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")
+    trials = float(np.sum(metrics["trials"]))   # pooled over episodes: each trial weighs the same
+    out["success"] = float(np.sum(metrics["trials_ok"]) / trials) if trials else float("nan")
+    out["trials"] = trials
     got, cmd = np.asarray(metrics["jump_distance_achieved"]), np.asarray(metrics["jump_distance_commanded"])
     out["jump_distance_achieved"] = float(got.mean()) if len(got) else float("nan")
     out["jump_distance_commanded"] = float(cmd.mean()) if len(cmd) else float("nan")

@@ -1,9 +1,11 @@
 """The paper's Table performance on our stack: baselines and ablations trained, then evaluated.
 
-Each method is a set of train.py flags. "Training steps" are env steps until the mean episode
-length stays above 950 (``curves.converged_iteration``, through ``run_steps``) — reported per seed, mean and spread;
-"success" is the share of sim2sim trials (plain MuJoCo, DR on, 10 s) without a fall, of the last
-checkpoint. SLIP-only is the feedforward with k_b = 0 (a zero policy, no learning): our stand-in for
+Each method is a set of train.py flags. "Training steps" are env steps until the paper's convergence
+(the mean episode length stays above 950 and the reward is stable, ``curves.converged_iteration``) and
+until the policy first makes 5 jumps per episode (``curves.jumping_iteration``), so that standing does
+not pass for learning — per seed, mean and spread, through ``run_steps``; "success" is the share of
+sim2sim trials (plain MuJoCo, DR on, 10 s episodes of the last checkpoint) that succeed as the paper
+counts them: each commanded jump landed without a fall (``metrics.EpisodeRecorder``). SLIP-only is the feedforward with k_b = 0 (a zero policy, no learning): our stand-in for
 the paper's SLIP-based MPC row, named as what it is. Beside the paper's two columns the table gives
 the jumps per episode and the distance per jump of the same sim2sim trials: a policy that only stands
 survives as well as one that jumps.
@@ -16,7 +18,7 @@ import numpy as np
 
 from .. import ROOT_DIR
 from ..rl.checkpoints import read_run_config
-from .curves import EPISODE_LENGTH, converged_iteration, read_run, resume_chain
+from .curves import EPISODE_LENGTH, JUMPS, MEAN_REWARD, converged_iteration, jumping_iteration, read_run, resume_chain
 
 ROBOT_TASKS = {"go2": "go2_jump", "x02": "x02_jump"}
 
@@ -113,18 +115,22 @@ def _steps_cfg(run_dir):
 
 
 def run_steps(run_dir):
-    """(env steps until the mean episode length stays > 950, None: not reached; env steps trained),
-    from the run's log and those of the runs it was resumed from, read once.
+    """(env steps until convergence, until the first 5-jump iteration — None: not reached —, env steps
+    trained), from the run's log and those of the runs it was resumed from, read once.
 
     Each --resume sitting starts its episodes at random lengths while the runner counts them from 0,
     so its first episode's worth of iterations logs short episodes: those are left out of the criterion."""
     per_iter, warmup = _steps_cfg(run_dir)
     starts = []
-    it, length = read_run(resume_chain(run_dir), require=False, starts=starts)[EPISODE_LENGTH]
+    log = read_run(resume_chain(run_dir), (EPISODE_LENGTH, MEAN_REWARD, JUMPS), require=False, starts=starts)
+    it, length = log[EPISODE_LENGTH]
+    reward = dict(zip(*log[MEAN_REWARD]))   # logged with the episode length, at the same iterations
     resumed = [s for s in starts[1:] if s is not None]
     keep = [i for i, x in enumerate(it) if not any(s <= x < s + warmup for s in resumed)]
-    first = converged_iteration([it[i] for i in keep], [length[i] for i in keep])
-    return None if first is None else (first + 1) * per_iter, (it[-1] + 1) * per_iter if it else 0
+    first = converged_iteration([it[i] for i in keep], [length[i] for i in keep], [reward[it[i]] for i in keep])
+    jumping = jumping_iteration(*log[JUMPS])
+    steps = lambda i: None if i is None else (i + 1) * per_iter  # noqa: E731
+    return steps(first), steps(jumping), (it[-1] + 1) * per_iter if it else 0
 
 
 def zero_policy_bundle(task, out, device="cpu"):
@@ -148,15 +154,15 @@ def zero_policy_bundle(task, out, device="cpu"):
     return out
 
 
-def sim2sim_summary(bundle, task, trials, seed):
-    """sim2sim's summary (success, jumps, jump_distance_achieved, ...) of ``trials`` DR episodes."""
+def sim2sim_summary(bundle, task, episodes, seed):
+    """sim2sim's summary (success, jumps, jump_distance_achieved, ...) of ``episodes`` DR episodes."""
     from ..envs import task_registry
     from .metrics import summarize
     from .sim2sim import open_runtime, run_sim2sim
 
     env_cfg, _ = task_registry.get_cfgs(task)
-    runtime = open_runtime(bundle, env_cfg, trials, seed)
-    metrics, _ = run_sim2sim(runtime, env_cfg, trials, 10.0, True, seed)
+    runtime = open_runtime(bundle, env_cfg, episodes, seed)
+    metrics, _ = run_sim2sim(runtime, env_cfg, episodes, 10.0, True, seed)
     return summarize(metrics)
 
 
@@ -179,7 +185,7 @@ def mean_spread(values):
     return float(np.mean(v)), float(np.max(v) - np.min(v)) if len(v) > 1 else 0.0
 
 
-def performance_table(log_root, robot, seeds, max_iterations, num_envs, trials, device, log=print,
+def performance_table(log_root, robot, seeds, max_iterations, num_envs, episodes, device, log=print,
                       parallel=1, methods=None):
     """Train what is missing (runs named perf_<method>_s<seed>; ``parallel`` at once), evaluate,
     return (rows, markdown). ``methods``: the keys of the rows to make (default all, in table order)."""
@@ -190,48 +196,57 @@ def performance_table(log_root, robot, seeds, max_iterations, num_envs, trials, 
     train_many(task, missing, max_iterations, num_envs, device, parallel, log)
     rows = []
     for label, key, flags, paper in chosen:
-        steps, trained, runs, summaries = [], [], [], []
+        steps, jumping, trained, runs, summaries = [], [], [], [], []
         if flags is None:
             # beside the evaluations, not among the runs (where play.py would take it for the latest run)
             bundle = zero_policy_bundle(task, os.path.join(os.path.dirname(log_root), "eval", f"{task}_sliponly_bundle"))
-            summaries.append(sim2sim_summary(bundle, task, trials, 0))
+            summaries.append(sim2sim_summary(bundle, task, episodes, 0))
         else:
             for seed in method_seeds(key, seeds):
                 run = find_run(log_root, run_name(key, seed))
                 log(f"using {run}")
                 runs.append(run)
-                reached, done = run_steps(run)
+                reached, jumped, done = run_steps(run)
                 steps.append(reached)
+                jumping.append(jumped)
                 trained.append(done)
-                summaries.append(sim2sim_summary(export_run(task, run, device), task, trials, seed))
-        rows.append({"method": label, "key": key, "runs": runs, "training_steps": steps, "trained_steps": trained,
-                     "success": [s["success"] for s in summaries],
+                summaries.append(sim2sim_summary(export_run(task, run, device), task, episodes, seed))
+        rows.append({"method": label, "key": key, "runs": runs, "training_steps": steps, "jumping_steps": jumping,
+                     "trained_steps": trained,
+                     "success": [s["success"] for s in summaries], "trials": [s["trials"] for s in summaries],
+                     "survival": [s["survival"] for s in summaries],
                      "jumps_per_episode": [s["jumps"] for s in summaries],
                      "distance_per_jump": [s["jump_distance_achieved"] for s in summaries],
                      "paper_steps_M": paper[robot][0], "paper_success": paper[robot][1]})
-    return rows, markdown(rows, robot, trials)
+    return rows, markdown(rows, robot, episodes)
 
 
-def markdown(rows, robot, trials):
+def steps_cell(row, key):
+    """A row's env steps to a criterion (M): mean ± half the spread over seeds, how many reached it."""
+    values = row[key]
+    if row["key"] == "sliponly":
+        return "no training"
+    mean, spread = mean_spread([None if s is None else s / 1e6 for s in values])
+    if mean is None:
+        return f"not reached in {max(row['trained_steps']) / 1e6:.1f}"
+    n = len(values)
+    if n == 1:
+        return f"{mean:.1f}"
+    return f"{mean:.1f} ± {spread / 2:.1f} ({sum(s is not None for s in values)}/{n} seeds)"
+
+
+def markdown(rows, robot, episodes):
     fmt = lambda v, f: "n/a" if v is None else f.format(v)  # noqa: E731
-    lines = [f"| {robot}: method | training steps (M), ours | paper | success ({trials} sim2sim trials, DR), ours | paper "
+    lines = [f"| {robot}: method | training steps (M): converged, ours | paper | to 5 jumps / episode, ours "
+             f"| success ({episodes} sim2sim episodes, DR; per commanded jump), ours | paper | survival, ours "
              "| jumps / episode, ours | distance per jump (m), ours |",
-             "|---|---|---|---|---|---|---|"]
+             "|---" * 9 + "|"]
     for r in rows:
-        s_mean, s_spread = mean_spread([None if s is None else s / 1e6 for s in r["training_steps"]])
         c_mean, c_spread = mean_spread(r["success"])
-        n = len(r["training_steps"])
-        if r["key"] == "sliponly":
-            steps = "no training"
-        elif s_mean is None:
-            steps = f"not reached in {max(r['trained_steps']) / 1e6:.1f}"
-        else:
-            reached = sum(s is not None for s in r["training_steps"])
-            steps = f"{s_mean:.1f} ± {s_spread / 2:.1f}" if n > 1 else f"{s_mean:.1f}"
-            steps += f" ({reached}/{n} seeds)" if n > 1 else ""
         succ = f"{c_mean:.3f} ± {c_spread / 2:.3f}" if len(r["success"]) > 1 else fmt(c_mean, "{:.3f}")
-        jumps = fmt(mean_spread(r["jumps_per_episode"])[0], "{:.1f}")
-        dist = fmt(mean_spread([d for d in r["distance_per_jump"] if np.isfinite(d)])[0], "{:+.2f}")
-        lines.append(f"| {r['method']} | {steps} | {fmt(r['paper_steps_M'], '{:.1f}')} | {succ} | {r['paper_success']:.3f} "
-                     f"| {jumps} | {dist} |")
+        cells = [r["method"], steps_cell(r, "training_steps"), fmt(r["paper_steps_M"], "{:.1f}"),
+                 steps_cell(r, "jumping_steps"), succ, f"{r['paper_success']:.3f}",
+                 fmt(mean_spread(r["survival"])[0], "{:.3f}"), fmt(mean_spread(r["jumps_per_episode"])[0], "{:.1f}"),
+                 fmt(mean_spread([d for d in r["distance_per_jump"] if np.isfinite(d)])[0], "{:+.2f}")]
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
