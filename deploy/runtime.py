@@ -21,7 +21,7 @@ from legged_srl.slip import CosineOscillator, Feedforward, SlipFSM
 from legged_srl.slip.feedforward import legs
 
 META_KEY = "legged_srl"
-BUNDLE_VERSION = 3   # the metadata format this runtime reads (rl/export.py writes it)
+BUNDLE_VERSION = 4   # the metadata format this runtime reads (rl/export.py writes it)
 
 
 class BundleError(ValueError):
@@ -107,7 +107,7 @@ class SrlRuntime:
         ik, nominal, index = legs(m["ik"], m["joint_names"], self.default)
         self.use_ff = m["feedforward"] != "none"
         return Feedforward(gen, ik, nominal, index, self.default, m["slip_com_shift"], kp=self.kp,
-                           force_feedforward=m["force_feedforward"])
+                           force_feedforward=m["force_feedforward"], stance_attitude_gain=m["stance_attitude_gain"])
 
     def reset(self, robot_ids=None, com_x=0.0):
         """Start a jump sequence: the SLIP at rest with the CoM at com_x; leave damping mode."""
@@ -155,7 +155,9 @@ class SrlRuntime:
         if landing_height is not None and hasattr(self.ff.gen, "landing_height"):
             self.ff.gen.landing_height = np.broadcast_to(np.asarray(landing_height, dtype=np.float64), (self.num,)).copy()
         if hasattr(self.ff.gen, "robot_vx"):
-            self.ff.gen.robot_vx = lin_vel[:, 0]   # the estimator's forward speed, for the foot placement
+            self.ff.gen.robot_vx = lin_vel[:, 0]   # the estimator's forward speed: foot placement, distance feedback
+        roll, pitch, _ = quat_to_rpy(np.nan_to_num(quat))
+        self.ff.attitude = np.stack([roll, pitch], -1)   # the IMU's tilt, for the stance legs' attitude gain
         _, a_ff = self.ff.step(self.dt)
         if not self.use_ff:
             a_ff = np.tile(self.default, (self.num, 1))

@@ -89,24 +89,32 @@ def test_bundle_actor_loads_back_for_fine_tuning(bundle):
 
 
 def test_runtime_observation_equals_env(bundle):
-    """Same state -> the runtime builds the env's (noise-free) observation, term by term."""
+    """Same state -> the runtime builds the env's (noise-free) observation, term by term, and the
+    env's feedforward: fed the state the env steps from (what a robot measures at that tick), the
+    runtime's a_ff is the one the env applies in that step (the FSM, the IK and the attitude gain
+    read the same measurements)."""
     task, env, _, out = bundle
     n = env.num_envs
     env.reset_idx(torch.arange(n))
     env._update_state()
     rt = SrlRuntime(out, joint_names=list(env.cfg.asset.joint_names), num_robots=n)
     rt.reset(None, com_x=env.sim.sensor("com_pos")[:, 0].double().numpy())
+    decl = obs_decl.declaration(env.num_actions)
+    delta = next(t for t in decl if t["name"] == "delta_action")
     for k in range(30):
-        a = torch.zeros(n, env.num_actions)
-        env.step(a)
         q, dq = env.q.double().numpy(), env.dq.double().numpy()
-        rt.step(env.base_quat.double().numpy(), env.ang_vel_base.double().numpy(),
-                env.lin_vel_base.double().numpy(), q, dq)
         values = obs_decl.term_values(env.base_quat, env.lin_vel_base, env.ang_vel_base, env.q, env.dq, env.a_ff)
         ref = obs_decl.build(values, env.num_actions).numpy()
-        for t in obs_decl.declaration(env.num_actions):
+        rt.step(env.base_quat.double().numpy(), env.ang_vel_base.double().numpy(),
+                env.lin_vel_base.double().numpy(), q, dq)
+        env.step(torch.zeros(n, env.num_actions))
+        for t in decl:
             sl = slice(t["start"], t["start"] + t["size"])
-            np.testing.assert_allclose(rt.last_obs[:, sl], ref[:, sl], atol=2e-4, rtol=0, err_msg=f"{t['name']} at step {k}")
+            if t is delta:   # a_ff - q with the a_ff of this step
+                np.testing.assert_allclose(rt.last_obs[:, sl] / t["scale"] + q, env.a_ff.double().numpy(), atol=2e-4,
+                                           rtol=0, err_msg=f"a_ff at step {k}")
+            else:
+                np.testing.assert_allclose(rt.last_obs[:, sl], ref[:, sl], atol=2e-4, rtol=0, err_msg=f"{t['name']} at step {k}")
 
 
 def test_runtime_observation_noise_is_off_unless_asked(bundle):
@@ -313,9 +321,12 @@ def test_sim2sim_runs_on_shipped_bundle(task, tmp_path):
     r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", task, "--episodes", "5",
                         "--json", str(out)], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-1500:]
-    assert "| success rate |" in r.stdout and "| velocity tracking error (%) |" in r.stdout
+    assert "| success rate (trials: commanded jumps landed, no fall) |" in r.stdout
+    assert "| survival (episodes without a fall) |" in r.stdout and "| velocity tracking error (%) |" in r.stdout
     m = json.loads(out.read_text())
-    assert len(m["episodes"]["success"]) == 5
+    trials = m["summary"]["trials"]   # about 6 commanded jumps per 10 s episode, each counted once
+    assert len(m["episodes"]["success"]) == 5 and trials == sum(m["episodes"]["trials"]) >= 25
+    assert f"({trials:.0f} trials)" in r.stdout
     assert 0.0 <= m["summary"]["success"] <= 1.0
     per_joint = m["summary"]["torque_per_joint"]
     assert len(per_joint) == len(task_registry.get_cfgs(task)[0].asset.joint_names)

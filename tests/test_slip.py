@@ -278,6 +278,58 @@ def test_foot_placement_puts_the_landing_feet_ahead_of_a_fast_robot(robot_cfg, b
 
 
 @pytest.mark.parametrize("backend", ["numpy", "torch"])
+def test_distance_feedback_aims_the_next_jump_by_the_robots_shortfall(robot_cfg, backend):
+    """slip.distance_gain g: a robot that travels less than its command during a jump (its speed
+    integrated over the cycle) has the next jump's lean chosen for command + g * shortfall; without
+    a robot speed (calibration, no robot) or at g = 0 the lean is the command's own."""
+    g, v = 0.5, 0.05
+    cmd = float(robot_cfg.commands.jump_distance[1])
+    fsms = [SlipFSM(dict(params(robot_cfg), distance_gain=gain), 1, (cmd, cmd), backend=backend, seed=3)
+            for gain in (g, 0.0, g)]
+    a = lambda x: np.asarray(x, dtype=np.float64)  # noqa: E731
+    for f in fsms[:2]:
+        f.robot_vx = f.arr.asarray([v])
+    t = 0.0
+    while a(fsms[0].jumps)[0] < 1:
+        for f in fsms:
+            f.step(DT)
+        t += DT
+        assert t < 10.0
+    bias = a(fsms[0].distance_bias)[0]
+    assert bias == pytest.approx(g * (cmd - v * t), abs=g * v * DT + 1e-6)   # the cycle's travel is v t
+    lean = lambda d: float(a(fsms[0]._lean_of(fsms[0].arr.asarray([d])))[0])  # noqa: E731
+    assert a(fsms[0].lean)[0] == pytest.approx(lean(cmd + bias), abs=1e-6) and lean(cmd + bias) > lean(cmd)
+    for f in fsms[1:]:
+        assert a(f.distance_bias)[0] == 0.0 and a(f.lean)[0] == pytest.approx(lean(cmd), abs=1e-6)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "torch"])
+def test_stance_attitude_gain_raises_the_feet_of_the_high_side(robot_cfg, backend):
+    """control.stance_attitude_gain (k_roll, k_pitch): in stance a roll lifts the left feet by
+    k_roll * roll and lowers the right ones; a pitch (nose down) lowers the front feet and lifts the
+    rear ones by k_pitch * pitch (a biped has no front legs); in flight, or without an attitude, the
+    targets are the SLIP's own. numpy and torch alike."""
+    robot_cfg.control.stance_attitude_gain = (0.1, 0.2)
+    robot_cfg.control.force_feedforward = 0.0   # the legs' geometry alone
+    ff = make_feedforward(robot_cfg, 3, backend=backend)
+    a = lambda x: np.asarray(x, dtype=np.float64)  # noqa: E731
+    t = ff.gen.targets()
+    plain = a(ff.foot_targets(t))
+    ff.attitude = ff.gen.arr.asarray([[0.2, 0.0], [0.0, 0.1], [0.2, 0.1]])
+    feet = a(ff.foot_targets(t))
+    nominal = a(ff.nominal)
+    side, front = np.sign(nominal[:, 1]), np.sign(nominal[:, 0]) * (len(nominal) > 2)
+    np.testing.assert_allclose(feet[0, :, 2] - plain[0, :, 2], 0.1 * 0.2 * side, atol=1e-6)
+    np.testing.assert_allclose(feet[1, :, 2] - plain[1, :, 2], -0.2 * 0.1 * front, atol=1e-6)
+    np.testing.assert_allclose(feet[2, :, 2] - plain[2, :, 2], 0.02 * side - 0.02 * front, atol=1e-6)
+    np.testing.assert_allclose(feet[..., :2], plain[..., :2], atol=1e-9)
+    assert (side > 0).any() and (side < 0).any()
+    flight = type(t)(t.com_pos, t.com_vel, t.foot_pos, 0 * t.state + FLIGHT, t.stand_offset)
+    ff_none = make_feedforward(robot_cfg, 3, backend=backend)
+    np.testing.assert_allclose(a(ff.foot_targets(flight)), a(ff_none.foot_targets(flight)), atol=1e-9)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "torch"])
 def test_flight_tuck_lifts_the_feet_in_flight_and_leaves_the_mass_alone(robot_cfg, backend):
     """slip.flight_tuck: the flight foot rises by up to the tuck (all of it at the apex), none at
     take-off and touch-down; the mass, the states and every foot outside flight are untouched."""

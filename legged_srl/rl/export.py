@@ -47,6 +47,7 @@ def bundle_facts(env, task):
         "feedforward": cfg.control.feedforward,
         "resync_touchdown": bool(cfg.control.resync_touchdown),
         "force_feedforward": env.ff.force_feedforward,
+        "stance_attitude_gain": list(env.ff.attitude_gain),
         "jump_distance": [float(v) for v in cfg.commands.jump_distance],
         "observation": observation.declaration(env.num_actions),
         "obs_dim": env.n_obs,

@@ -17,23 +17,29 @@ backward; so in stance each leg also gets the torque -J^T f that makes its foot 
 with its share f of the SLIP's ground force (paper eq. (1)), times ``force_feedforward``, folded
 into the target as tau / kp (the robot's own PD applies it); not in the landing (state 3), where
 the SLIP's cushion, timed by its own touch-down, bounces a robot that landed at another moment.
+
+The SLIP is planar and knows no attitude. In stance the legs on the low side lengthen by
+``stance_attitude_gain`` (roll, pitch: m per rad of the trunk's measured tilt, ``attitude`` set by the
+env and the runtime): left against right legs for roll, front against rear for pitch (a biped has no
+front legs), as Raibert's hoppers hold their body with the stance hip.
 """
 import numpy as np
 
 from ..math import namespace
-from .fsm import ACCEL, CONTACT, INIT, RECOVERY
+from .fsm import ACCEL, CONTACT, FLIGHT, INIT, RECOVERY
 
 FORCE_STATES = (INIT, CONTACT, ACCEL, RECOVERY)   # the SLIP states whose ground force the legs are driven with
 
 
 class Feedforward:
     def __init__(self, generator, ik, nominal_feet, ik_joint_index, default_joint_pos, com_shift=None,
-                 kp=None, force_feedforward=0.0):
+                 kp=None, force_feedforward=0.0, stance_attitude_gain=(0.0, 0.0)):
         """generator: SlipFSM or CosineOscillator; ik: BipedIK/QuadrupedIK; nominal_feet: (legs, 3) default
         foot sites in the base frame; ik_joint_index: (legs, 3) actuator index of each IK output;
         default_joint_pos: (n_joints,) default angles in actuator order; com_shift: (2, 2) A or None
         (the base follows the SLIP mass); kp: (n_joints,) PD stiffness, for force_feedforward (the
-        share of the SLIP's ground force the stance legs are driven with; 0: position targets only)."""
+        share of the SLIP's ground force the stance legs are driven with; 0: position targets only);
+        stance_attitude_gain: (roll, pitch) m of leg length per rad of tilt in stance (0: none)."""
         self.gen = generator
         self.ik = ik
         a = generator.arr
@@ -47,6 +53,15 @@ class Feedforward:
         self.com_shift = None if com_shift is None else np.asarray(com_shift, dtype=np.float64).reshape(2, 2)
         self._leg_map = None if com_shift is None else a.asarray(np.linalg.inv(np.eye(2) + self.com_shift).T)
         self.force_feedforward = float(force_feedforward)
+        self.attitude_gain = [float(g) for g in stance_attitude_gain]
+        if len(self.attitude_gain) != 2 or min(self.attitude_gain) < 0:
+            raise ValueError(f"control.stance_attitude_gain must be (roll, pitch) >= 0, got {stance_attitude_gain}")
+        # per leg: +1 left / -1 right (roll), +1 front / -1 rear / 0 a biped's (pitch)
+        self._side, self._front = np.sign(np.asarray(nominal_feet)[:, 1]), np.sign(np.asarray(nominal_feet)[:, 0])
+        if len(nominal_feet) == 2:
+            self._front = 0 * self._front
+        self._side, self._front = a.asarray(self._side), a.asarray(self._front)
+        self.attitude = None   # (N, 2) the trunk's measured roll and pitch (rad), set by the env and the runtime
         if self.force_feedforward:
             if kp is None or not hasattr(generator, "force"):
                 raise ValueError("force_feedforward needs the PD's kp and a SLIP generator (control.feedforward = 'slip')")
@@ -55,7 +70,15 @@ class Feedforward:
     def foot_targets(self, targets):
         """(N, legs, 3) foot targets in the base frame."""
         dev = (targets.com_pos - targets.foot_pos) - targets.stand_offset  # (N, 2) the SLIP leg's deviation
-        return self.legs_at(dev if self._leg_map is None else dev @ self._leg_map)
+        feet = self.legs_at(dev if self._leg_map is None else dev @ self._leg_map)
+        if self.attitude is None or not any(self.attitude_gain):
+            return feet
+        xp = namespace(feet)
+        roll, pitch = self.attitude[:, 0:1], self.attitude[:, 1:2]
+        # roll > 0 lifts the left side, pitch > 0 lowers the nose: raise the feet of the high side
+        dz = self.attitude_gain[0] * roll * self._side[None] - self.attitude_gain[1] * pitch * self._front[None]
+        dz = xp.where((targets.state != FLIGHT)[:, None], dz, 0 * dz)
+        return xp.stack([feet[..., 0], feet[..., 1], feet[..., 2] + dz], -1)
 
     def legs_at(self, dev):
         """(N, legs, 3) foot targets of every leg deviating by dev ((N, 2), x and z) from its stand pose."""
@@ -127,8 +150,9 @@ def make_feedforward(cfg, num_envs, backend="torch", device=None, seed=0, calibr
     default = default_angles(cfg)
     ik, nominal, index = legs(cfg.ik, cfg.asset.joint_names, default)
     force = float(cfg.control.force_feedforward) if kind == "slip" else 0.0
+    attitude = tuple(cfg.control.stance_attitude_gain) if kind == "slip" else (0.0, 0.0)
     return Feedforward(gen, ik, nominal, index, default, com_shift if cfg.slip.whole_body_com else None,
-                       kp=kp, force_feedforward=force)
+                       kp=kp, force_feedforward=force, stance_attitude_gain=attitude)
 
 
 def legs(ik_cfg, joint_names, default_joint_pos):

@@ -36,7 +36,10 @@ force acts in flight (state 2). The states and their transitions (paper §3.2.1-
 
 The forward lean r_lean(d) that makes one cycle move the mass by d is found by simulating this
 same model over a grid of leans (``calibrate``), so the reference reaches its command by
-construction; the grid's largest distance is the model's reach.
+construction; the grid's largest distance is the model's reach. A robot travels less (or more)
+than its point mass: with ``distance_gain`` g and the robot's forward speed (``robot_vx``, set by the
+env and the runtime) each cycle integrates the robot's own travel, and the next jump's lean is the
+one of d + b, b += g (d - travel) after every jump (jump-to-jump distance feedback; 0: open loop).
 
 The code uses only functions numpy and torch share, so the deploy runtime runs this same class
 with numpy (see ``legged_srl/math/arrays.py``).
@@ -53,7 +56,7 @@ INIT, CONTACT, ACCEL, FLIGHT, LANDING, RECOVERY = STATES
 PARAM_NAMES = ("mass", "gravity", "stand_height", "stiffness", "damping", "push_extension",
                "compress_min", "takeoff_extension", "landing_lead_s", "settle_pos", "settle_vel",
                "substeps", "lean_max", "calibration_points", "min_flight_s", "flight_tuck", "lean_ramp_s",
-               "placement_gain")
+               "placement_gain", "distance_gain")
 
 
 @dataclass
@@ -97,7 +100,8 @@ class SlipFSM:
             if not float(p[name]) > 0:
                 raise ValueError(f"slip.{name} must be > 0, got {p[name]}")
         for name in ("push_extension", "compress_min", "takeoff_extension", "landing_lead_s",
-                     "settle_pos", "settle_vel", "lean_max", "flight_tuck", "lean_ramp_s", "placement_gain"):
+                     "settle_pos", "settle_vel", "lean_max", "flight_tuck", "lean_ramp_s", "placement_gain",
+                     "distance_gain"):
             if not float(p[name]) >= 0:
                 raise ValueError(f"slip.{name} must be >= 0, got {p[name]}")
         if p["takeoff_extension"] >= p["push_extension"]:
@@ -110,6 +114,7 @@ class SlipFSM:
         self.h0 = float(p["stand_height"])
         self.tuck = float(p["flight_tuck"])
         self.lean_ramp = float(p["lean_ramp_s"])
+        self.distance_gain = float(p["distance_gain"])
         if self.tuck >= self.h0:
             raise ValueError(f"slip.flight_tuck ({self.tuck}) must be < slip.stand_height ({self.h0}): the leg cannot fold past the mass")
         self.n = int(num_envs)
@@ -160,6 +165,8 @@ class SlipFSM:
         self.jumps = a.long(n)
         self.touchdown = a.bool(n)          # set by the env: the robot's feet touched down (re-sync)
         self.robot_vx = None                # set by the env: (N,) the robot's forward speed, for placement_gain
+        self.travel = a.zeros(n)            # the robot's forward travel this cycle (distance_gain)
+        self.distance_bias = a.zeros(n)     # added to the command when the lean is chosen (distance_gain)
 
     def _sample_command(self, mask):
         lo, hi = self.distance_range
@@ -195,12 +202,20 @@ class SlipFSM:
         for name in ("t_state", "last_distance", "apex", "last_apex", "last_flight_time"):
             setattr(self, name, self.xp.where(mask, 0 * getattr(self, name), getattr(self, name)))
         self.jumps = self.xp.where(mask, 0 * self.jumps, self.jumps)
+        self.distance_bias = self.xp.where(mask, 0 * self.distance_bias, self.distance_bias)
         self.state = self.xp.where(mask, 0 * self.state + INIT, self.state)
         self._enter_init(mask)
 
     def _enter_init(self, mask):
+        xp = self.xp
+        if self.distance_gain and self.robot_vx is not None:   # a jump ended (not a reset): correct by its shortfall
+            bias = (self.distance_bias + self.distance_gain * (self.command - self.travel)).clip(-self.max_distance,
+                                                                                                 self.max_distance)
+            self.distance_bias = xp.where(mask & (self.jumps > 0), bias, self.distance_bias)
+        self.travel = xp.where(mask, 0 * self.travel, self.travel)
         self._sample_command(mask)
-        lean = self._lean_of(self.command) if self.fixed_lean is None else self.fixed_lean
+        aim = (self.command + self.distance_bias).clip(0.0, self.max_distance)
+        lean = self._lean_of(aim) if self.fixed_lean is None else self.fixed_lean
         self.lean = self.xp.where(mask, lean, self.lean)
         r = self.xp.stack([self.lean, 0 * self.lean + self.h0], -1)
         self.r_target = self.xp.where(mask[:, None], r, self.r_target)
@@ -246,6 +261,8 @@ class SlipFSM:
             self.v_m = self.v_m + h * a
             self.p_m = self.p_m + h * self.v_m
             self.t_state = self.t_state + h
+            if self.distance_gain and self.robot_vx is not None:
+                self.travel = self.travel + h * self.robot_vx
             self._flight_foot()
             self._transitions()
         self.touchdown = self.touchdown & False

@@ -1,5 +1,5 @@
 # legged_srl deploy bundle: the facts inside policy.onnx's metadata, for people.
-bundle_version: 3
+bundle_version: 4
 task: go2_jump
 robot: go2
 scene: go2/scene_flat.xml
@@ -18,6 +18,7 @@ sim_dt: 0.002
 feedforward: slip
 resync_touchdown: true
 force_feedforward: 0.0
+stance_attitude_gain: [0.0, 0.0]
 jump_distance: [0.3, 0.3]
 observation:
 - {name: base_lin_vel, size: 3, scale: 1.0, noise: 0.1, start: 0}
@@ -52,6 +53,7 @@ slip:
   lean_ramp_s: 0.0
   whole_body_com: false
   placement_gain: 0.0
+  distance_gain: 0.0
 slip_calibration:
   lean: [0.0, 0.0016666666666666668, 0.0033333333333333335, 0.005, 0.006666666666666667, 0.008333333333333333, 0.01, 0.011666666666666667,
     0.013333333333333334, 0.015000000000000001, 0.016666666666666666, 0.018333333333333333, 0.02, 0.021666666666666667, 0.023333333333333334,

@@ -1,5 +1,5 @@
 # legged_srl deploy bundle: the facts inside policy.onnx's metadata, for people.
-bundle_version: 3
+bundle_version: 4
 task: x02_jump
 robot: x02_lite
 scene: x02_lite/scene_flat.xml
@@ -19,6 +19,7 @@ sim_dt: 0.002
 feedforward: slip
 resync_touchdown: true
 force_feedforward: 0.0
+stance_attitude_gain: [0.0, 0.0]
 jump_distance: [0.2, 0.2]
 observation:
 - {name: base_lin_vel, size: 3, scale: 1.0, noise: 0.1, start: 0}
@@ -53,6 +54,7 @@ slip:
   lean_ramp_s: 0.0
   whole_body_com: false
   placement_gain: 0.0
+  distance_gain: 0.0
 slip_calibration:
   lean: [0.0, 0.005, 0.01, 0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05, 0.055, 0.06, 0.065, 0.07, 0.075, 0.08, 0.085,
     0.09, 0.095, 0.1, 0.105, 0.11, 0.115, 0.12]

@@ -28,6 +28,7 @@ class LeggedRobotCfg(BaseConfig):
         feedforward = "slip"            # slip | oscillator | none  (none: RL-only PPO baseline)
         resync_touchdown = True         # the SLIP's flight ends when the robot lands (DESIGN §3)
         force_feedforward = 0.0         # share of the SLIP's ground force the stance legs push with (slip/feedforward.py)
+        stance_attitude_gain = (0.0, 0.0)  # m of leg length per rad of roll, pitch in stance (slip/feedforward.py)
 
     class commands:
         jump_distance = (0.2, 0.2)      # m per jump, U[lo, hi] sampled at each jump
@@ -53,6 +54,7 @@ class LeggedRobotCfg(BaseConfig):
         lean_ramp_s = 0.0               # s state -1 eases into the lean (0: a step in the spring force; fsm.py)
         whole_body_com = True           # the SLIP mass is the whole-body CoM, not the base (slip/feedforward.py)
         placement_gain = 0.0            # s the landing feet go further ahead per m/s the robot is faster (fsm.py)
+        distance_gain = 0.0             # jump-to-jump distance feedback on the robot's travel (fsm.py; 0: open loop)
         oscillator_period_s = None      # "w/o FSM" ablation
         oscillator_com_amplitude = None
         oscillator_leg_amplitude = None

@@ -25,6 +25,9 @@ class Go2JumpCfg(LeggedRobotCfg):
         k_b_deg = {"hip": 10.0, "thigh": 30.0, "calf": 60.0}   # paper: 10 / 30 / 60 hip / thigh / knee
         # the SLIP-only controller (no policy) jumps 6 times in 10 s at 0.8, falls at 0.6 and 1.0 (DR off)
         force_feedforward = 0.8
+        # most falls of the SLIP controller alone with DR are sideways (roll): 0.1 m of leg per rad of
+        # roll and pitch (docs/experiments.md)
+        stance_attitude_gain = (0.1, 0.1)
 
     class commands(LeggedRobotCfg.commands):
         jump_distance = (0.3, 0.3)
@@ -40,6 +43,8 @@ class Go2JumpCfg(LeggedRobotCfg):
         landing_lead_s = 0.08
         # the SLIP controller alone (no policy), DR on: success 0.30 at 0, 0.78 at 0.1, 0.30 at 0.2 (docs/experiments.md)
         placement_gain = 0.1
+        # the placement brakes: the SLIP controller alone jumps 0.150 m for 0.3 m open loop, 0.235 m at 1.5 (DR on)
+        distance_gain = 1.5
         settle_pos = 0.001
         settle_vel = 0.05
         lean_max = 0.04
