@@ -278,6 +278,31 @@ def test_foot_placement_puts_the_landing_feet_ahead_of_a_fast_robot(robot_cfg, b
 
 
 @pytest.mark.parametrize("backend", ["numpy", "torch"])
+def test_touchdown_ends_the_flight_only_after_the_robot_has_left_the_ground(robot_cfg, backend):
+    """touchdown (the robot's feet down, set each step): a robot that lifted off and is down again
+    ends the reference's flight once min_flight_s has passed; a robot that never left the ground
+    (feet down throughout) leaves the reference's flight as long as its own clock says."""
+    dist = robot_cfg.commands.jump_distance
+    fsms = [SlipFSM(robot_cfg.slip, 1, dist, backend=backend, seed=3) for _ in range(3)]
+    a = lambda x: np.asarray(x, dtype=np.float64)  # noqa: E731
+    flight = [0, 0, 0]
+    for _ in range(600):
+        for i, f in enumerate(fsms):
+            fl = a(f.state)[0] == FLIGHT
+            if i == 1:    # stands: its feet are down all along
+                f.touchdown = f.touchdown | True
+            if i == 2 and fl:   # jumps: off the ground for 5 steps of the flight, then down
+                f.touchdown = f.touchdown | (flight[2] >= 5)
+            flight[i] += int(fl)
+            f.step(DT)
+        if all(a(f.jumps)[0] >= 1 for f in fsms):
+            break
+    min_steps = int(round(float(robot_cfg.slip.min_flight_s) / DT))
+    assert flight[1] == flight[0] > min_steps + 5   # standing does not shorten the reference's flight
+    assert min_steps <= flight[2] <= min_steps + 1   # the lifted-off robot's landing ends it at min_flight_s
+
+
+@pytest.mark.parametrize("backend", ["numpy", "torch"])
 def test_distance_feedback_aims_the_next_jump_by_the_robots_shortfall(robot_cfg, backend):
     """slip.distance_gain g: a robot that travels less than its command during a jump (its speed
     integrated over the cycle) has the next jump's lean chosen for command + g * shortfall; without

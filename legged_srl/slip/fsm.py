@@ -28,7 +28,9 @@ force acts in flight (state 2). The states and their transitions (paper §3.2.1-
                    mass's height above touch-down, so the feet clear a step (the box's front face).
                    The foot is massless: the tuck moves the foot targets, not the mass.
                    -> 3 when v_z < 0 and the foot reaches the landing height, or when the robot
-                   itself has touched down (``touchdown``, set by the env; after ``min_flight_s``).
+                   itself has touched down (``touchdown``, the robot's feet down, set by the env; after
+                   ``min_flight_s``, and only once the robot has left the ground in this flight: a
+                   robot that stays down does not cut the reference's flight short).
    3 landing       L_3 = leg length at touch-down, cushioning spring and damping.
                    -> 4 when v_z >= -``settle_vel``.
    4 recovery      vector spring back to the stand pose r0 = (0, stand_height) over the foot.
@@ -163,7 +165,8 @@ class SlipFSM:
         self.last_apex = a.zeros(n)
         self.last_flight_time = a.zeros(n)
         self.jumps = a.long(n)
-        self.touchdown = a.bool(n)          # set by the env: the robot's feet touched down (re-sync)
+        self.touchdown = a.bool(n)          # set by the env: the robot's feet are down (re-sync)
+        self.robot_left = a.bool(n)         # the robot has been off the ground since the reference took off
         self.robot_vx = None                # set by the env: (N,) the robot's forward speed, for placement_gain
         self.travel = a.zeros(n)            # the robot's forward travel this cycle (distance_gain)
         self.distance_bias = a.zeros(n)     # added to the command when the lean is chosen (distance_gain)
@@ -202,6 +205,7 @@ class SlipFSM:
         for name in ("t_state", "last_distance", "apex", "last_apex", "last_flight_time"):
             setattr(self, name, self.xp.where(mask, 0 * getattr(self, name), getattr(self, name)))
         self.jumps = self.xp.where(mask, 0 * self.jumps, self.jumps)
+        self.robot_left = self.robot_left & ~mask
         self.distance_bias = self.xp.where(mask, 0 * self.distance_bias, self.distance_bias)
         self.state = self.xp.where(mask, 0 * self.state + INIT, self.state)
         self._enter_init(mask)
@@ -301,8 +305,9 @@ class SlipFSM:
         to_accel = (st == CONTACT) & (dL < -float(p["compress_min"])) & (vz > 0)
         to_flight = (st == ACCEL) & (dL > float(p["takeoff_extension"]))
         foot_z = self.p_m[:, 1] - self.h0
+        left = self.robot_left | ((st == FLIGHT) & ~self.touchdown)
         to_landing = (st == FLIGHT) & (((vz < 0) & (foot_z <= self.landing_height)) |
-                                       (self.touchdown & (self.t_state > float(p["min_flight_s"]))))
+                                       (self.touchdown & left & (self.t_state > float(p["min_flight_s"]))))
         to_recovery = (st == LANDING) & (vz >= -float(p["settle_vel"]))
         to_init = (st == RECOVERY) & settled
 
@@ -310,6 +315,7 @@ class SlipFSM:
         self.ref_len = xp.where(to_contact, length, self.ref_len)
         self.rest_len = xp.where(to_contact, length, self.rest_len)
         self.rest_len = xp.where(to_accel, self.ref_len + float(p["push_extension"]), self.rest_len)
+        self.robot_left = left & ~to_flight
         # entering 2: remember the take-off for the foot swing and the flight time
         self.r_takeoff = xp.where(to_flight[:, None], leg, self.r_takeoff)
         self.vx_takeoff = xp.where(to_flight, self.v_m[:, 0], self.vx_takeoff)
