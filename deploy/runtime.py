@@ -127,14 +127,13 @@ class SrlRuntime:
             out.append(a)
         return out
 
-    def _valid(self, quat, gyro, lin_vel, q, dq):
+    def _valid(self, quat, roll, pitch, gyro, lin_vel, q, dq):
         finite = np.isfinite(quat).all(-1) & np.isfinite(gyro).all(-1) & np.isfinite(lin_vel).all(-1) \
             & np.isfinite(q).all(-1) & np.isfinite(dq).all(-1)
         with np.errstate(invalid="ignore"):
             norm_ok = np.abs(np.linalg.norm(quat, axis=-1) - 1) < 0.1
             margin = 0.2
             in_range = ((q >= self.lower - margin) & (q <= self.upper + margin)).all(-1)
-            roll, pitch, _ = quat_to_rpy(np.nan_to_num(quat))
             upright = (np.abs(roll) < self.max_tilt) & (np.abs(pitch) < self.max_tilt)
             speed_ok = (np.abs(dq) < 100.0).all(-1) & (np.abs(gyro) < 50.0).all(-1)
         return finite & norm_ok & in_range & upright & speed_ok
@@ -149,15 +148,15 @@ class SrlRuntime:
         one = np.ndim(q) == 1
         quat, gyro, lin_vel, q, dq = self._inputs(imu_quat=imu_quat, gyro=gyro, lin_vel_base=lin_vel_base, q=q, dq=dq)
         q, dq = q[:, self.to_bundle], dq[:, self.to_bundle]
-        self.damping |= ~self._valid(quat, gyro, lin_vel, q, dq)
+        roll, pitch, _ = quat_to_rpy(np.nan_to_num(quat))   # the IMU's tilt: the checks, the attitude gain
+        self.damping |= ~self._valid(quat, roll, pitch, gyro, lin_vel, q, dq)
         if touchdown is not None and self.meta["resync_touchdown"] and hasattr(self.ff.gen, "touchdown"):
             self.ff.gen.touchdown = np.atleast_1d(np.asarray(touchdown, dtype=bool))
         if landing_height is not None and hasattr(self.ff.gen, "landing_height"):
             self.ff.gen.landing_height = np.broadcast_to(np.asarray(landing_height, dtype=np.float64), (self.num,)).copy()
         if hasattr(self.ff.gen, "robot_vx"):
             self.ff.gen.robot_vx = lin_vel[:, 0]   # the estimator's forward speed: foot placement, distance feedback
-        roll, pitch, _ = quat_to_rpy(np.nan_to_num(quat))
-        self.ff.attitude = np.stack([roll, pitch], -1)   # the IMU's tilt, for the stance legs' attitude gain
+        self.ff.attitude = np.stack([roll, pitch], -1)
         _, a_ff = self.ff.step(self.dt)
         if not self.use_ff:
             a_ff = np.tile(self.default, (self.num, 1))

@@ -65,8 +65,8 @@ def converged_iteration(iterations, lengths, rewards, threshold=CONVERGED_LENGTH
     ``iterations``."""
     if not len(iterations):
         return None
-    smooth = [sum(rewards[max(0, i - REWARD_WINDOW + 1):i + 1]) / len(rewards[max(0, i - REWARD_WINDOW + 1):i + 1])
-              for i in range(len(rewards))]
+    windows = [rewards[max(0, i - REWARD_WINDOW + 1):i + 1] for i in range(len(rewards))]
+    smooth = [sum(w) / len(w) for w in windows]
     final = smooth[-1]
     first = None
     for it, v, r in zip(iterations, lengths, smooth):

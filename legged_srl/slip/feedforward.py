@@ -57,10 +57,9 @@ class Feedforward:
         if len(self.attitude_gain) != 2 or min(self.attitude_gain) < 0:
             raise ValueError(f"control.stance_attitude_gain must be (roll, pitch) >= 0, got {stance_attitude_gain}")
         # per leg: +1 left / -1 right (roll), +1 front / -1 rear / 0 a biped's (pitch)
-        self._side, self._front = np.sign(np.asarray(nominal_feet)[:, 1]), np.sign(np.asarray(nominal_feet)[:, 0])
-        if len(nominal_feet) == 2:
-            self._front = 0 * self._front
-        self._side, self._front = a.asarray(self._side), a.asarray(self._front)
+        feet = np.asarray(nominal_feet)
+        self._side = a.asarray(np.sign(feet[:, 1]))
+        self._front = a.asarray(np.sign(feet[:, 0]) * (len(feet) > 2))
         self.attitude = None   # (N, 2) the trunk's measured roll and pitch (rad), set by the env and the runtime
         if self.force_feedforward:
             if kp is None or not hasattr(generator, "force"):

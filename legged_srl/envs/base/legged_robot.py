@@ -209,7 +209,7 @@ class LeggedRobot(VecEnv):
             gen.landing_height = landing_height(gen, self.cfg.terrain, self.slip_offset[:, 0], self.box.height)
         if hasattr(gen, "robot_vx"):
             gen.robot_vx = self.lin_vel_base[:, 0]   # for the flight's foot placement and the distance feedback
-        self.ff.attitude = self.attitude             # for the stance legs' attitude gain
+        self.ff.attitude = torch.stack([self.roll, self.pitch], -1)   # for the stance legs' attitude gain
         self.targets, a_ff = self.ff.step(self.dt)
         self.a_ff = a_ff if self.use_feedforward else self.default_joint_pos.expand_as(a_ff)
         target = torch.clamp(self.a_ff + self.k_b * a_fb, self.joint_lower, self.joint_upper)
@@ -234,7 +234,6 @@ class LeggedRobot(VecEnv):
         self.q = s.qpos[:, self.qadr]
         self.dq = s.qvel[:, self.dadr]
         self.roll, self.pitch, self.yaw = quat_to_rpy(self.base_quat)
-        self.attitude = torch.stack([self.roll, self.pitch], -1)
         new_cycle = self.ff.gen.jumps != self._cycle_count
         self.cycle_yaw = torch.where(new_cycle, self.yaw, self.cycle_yaw)
         self._cycle_count = self.ff.gen.jumps.clone()
