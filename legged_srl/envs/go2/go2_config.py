@@ -35,8 +35,7 @@ class Go2JumpCfg(LeggedRobotCfg):
     class slip(LeggedRobotCfg.slip):
         mass = 15.0
         stand_height = 0.29             # CoM 0.29 m above the foot centres at the default pose
-        # push (state 1) 2600: the SLIP controller alone, DR on, succeeds in 0.91 / 0.93 / 0.93 / 0.87 / 0.82
-        # of its trials at 2500 / 2600 / 2700 / 2800 / 2900 (docs/experiments.md)
+        # the push (state 1): the SLIP controller alone, DR on, peaks near 2600 (0.93 of its trials, 0.82 at 2900)
         stiffness = [2500.0, 2800.0, 2600.0, 0.0, 2500.0, 2500.0]
         damping = [380.0, 30.0, 30.0, 0.0, 320.0, 380.0]
         push_extension = 0.10
