@@ -249,6 +249,7 @@ def test_box_reference_clears_the_face_and_lands_on_the_box_at_every_level():
     cfg.terrain.box_front_x, cfg.slip.flight_tuck = 0.25, 0.0
     cfg.terrain.start_push_stiffness, cfg.terrain.start_distance = 2900.0, 0.3
     cfg.slip.stiffness, cfg.commands.jump_distance = [2500.0, 2800.0, 5500.0, 0.0, 2500.0, 2500.0], (0.8, 0.8)
+    cfg.slip.push_extension = 0.10
     old = curriculum_crossings(cfg)
     old_clear, old_land = old.clearance, old.touchdown_x
     front = feet_x > 0

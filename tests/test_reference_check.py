@@ -48,3 +48,6 @@ def test_reference_check_exit_code_names_what_is_infeasible(capsys):
     # the Go2's, with its CoM following the SLIP: feasible
     assert script("reference_check").main(["--task", "go2_jump"]) == 0
     assert capsys.readouterr().out.rstrip().endswith("feasible")
+    # the box reference's long, soft push keeps the calf within its torque
+    assert script("reference_check").main(["--task", "go2_box_jump"]) == 0
+    assert capsys.readouterr().out.rstrip().endswith("feasible")

@@ -503,3 +503,23 @@ def test_the_slip_controller_alone_jumps_the_go2(tmp_path, capsys):
     s = json.load(open(out))["summary"]
     assert s["success"] == 1.0 and s["jumps"] >= 5.5, s
     assert 0.18 < s["jump_distance_achieved"] < 0.32, s   # for the 0.3 m command
+
+
+def test_flight_swing_comes_to_rest_at_the_apex(robot_cfg):
+    """The leg swings from its take-off offset to the landing offset and stops there at the apex with
+    zero relative speed (smoothstep), so the swing kicks the whole-body CoM at no flight step."""
+    fsm = SlipFSM(robot_cfg.slip, 1, robot_cfg.commands.jump_distance, backend="numpy")
+    offsets, flight = [], []
+    for _ in range(400):
+        fsm.step(DT)
+        offsets.append((fsm.p_m - fsm.p_f)[0, 0])
+        flight.append(int(fsm.state[0]) == FLIGHT)
+    runs = np.split(np.arange(len(flight)), np.flatnonzero(np.diff(flight)) + 1)
+    r = next(r for r in runs if flight[r[0]] and len(r) > 10)
+    speed = np.abs(np.diff(np.asarray(offsets)[r])) / DT   # the foot's x relative to the mass
+    apex = int(round(float(fsm.t_apex[0]) / DT))
+    assert speed[1:apex - 1].max() > 0.1, "the leg does not swing"
+    assert speed[apex + 1:].max() < 1e-9, "the leg still swings after the apex"
+    last = int(np.flatnonzero(speed > 1e-9)[-1])   # the swing's last moving step: slow, not at full speed
+    assert speed[last] < 0.3 * speed.max(), "the swing stops with a kick at the apex"
+    assert (np.diff(speed[last - 3: last + 1]) < 0).all(), "the swing does not slow into the apex"

@@ -92,16 +92,19 @@ class Go2BoxJumpCfg(Go2JumpCfg):
         # on the full box from the start the policy learns to stand in front of it
         box_curriculum = True
         # and the reference with it: level 0 a long flat jump, the box SLIP below at the top
-        start_push_stiffness = 3000.0
-        start_distance = 0.65
+        start_push_stiffness = 1800.0   # on the box's long stroke (0.20 m) a soft spring
+        start_distance = 0.7
 
     class commands(Go2JumpCfg.commands):
         # the flat-ground distance of the box SLIP below: cut short by the box, it lands past the face
         jump_distance = (0.85, 0.85)
 
     class slip(Go2JumpCfg.slip):
-        # a harder push: the CoM rises past box height + stand height and comes down on extended legs
-        stiffness = [2500.0, 2800.0, 5900.0, 0.0, 2500.0, 2500.0]
+        # a long, soft push: the CoM rises past box height + stand height within the calf's torque
+        # (python scripts/reference_check.py --task go2_box_jump: 0.96 of its limit; 5900 N/m over
+        # 0.10 m made the same jump at 1.24)
+        stiffness = [2500.0, 2800.0, 3000.0, 0.0, 2500.0, 2500.0]
+        push_extension = 0.20
         # the feet drawn up 12 cm at the apex so that the front feet clear the face
         flight_tuck = 0.12
 
