@@ -20,7 +20,8 @@ force acts in flight (state 2). The states and their transitions (paper §3.2.1-
    1 acceleration  L_1 = L_0 + ``push_extension``, stiffer spring: drives the mass up and forward.
                    -> 2 when dL (vs. L_0) exceeds ``takeoff_extension``.
    2 flight        no force; the foot follows the mass and swings from its take-off offset to the
-                   landing offset, coming to rest there at the apex (smoothstep), (ahead by ``landing_lead_s`` * v_x, leg at ``stand_height``;
+                   landing offset, reached at rest at the apex (a smoothstep in time; ahead by
+                   ``landing_lead_s`` * v_x, leg at ``stand_height``;
                    plus ``placement_gain`` * (the robot's forward speed - v_x) where the env sets
                    ``robot_vx``: Raibert's foot placement, a robot faster than its SLIP lands its feet
                    further ahead and is braked, a slower one less),
