@@ -27,6 +27,12 @@ def run(fsm, seconds):
     return states, forces, jumps
 
 
+def whole_flights(flight):
+    """Index arrays of the flights in a per-step FLIGHT flag series that end before the series does."""
+    runs = np.split(np.arange(len(flight)), np.flatnonzero(np.diff(flight)) + 1)
+    return [r for r in runs if flight[r[0]] and r[-1] < len(flight) - 1]
+
+
 def test_state_order_every_cycle(robot_cfg):
     fsm = SlipFSM(robot_cfg.slip, 1, robot_cfg.commands.jump_distance, backend="numpy")
     states, _, _ = run(fsm, 10.0)
@@ -375,8 +381,7 @@ def test_flight_tuck_lifts_the_feet_in_flight_and_leaves_the_mass_alone(robot_cf
         assert (dz[~fl] == 0).all()
         lift.append(dz[0])
         flight.append(fl[0])
-    runs = np.split(np.arange(len(flight)), np.flatnonzero(np.diff(flight)) + 1)
-    flights = [r for r in runs if flight[r[0]] and r[-1] < len(flight) - 1]   # whole flights
+    flights = whole_flights(flight)
     assert len(flights) >= 2
     for r in flights:
         z = np.asarray(lift)[r]
@@ -514,8 +519,7 @@ def test_flight_swing_comes_to_rest_at_the_apex(robot_cfg):
         fsm.step(DT)
         offsets.append((fsm.p_m - fsm.p_f)[0, 0])
         flight.append(int(fsm.state[0]) == FLIGHT)
-    runs = np.split(np.arange(len(flight)), np.flatnonzero(np.diff(flight)) + 1)
-    r = next(r for r in runs if flight[r[0]] and len(r) > 10)
+    r = whole_flights(flight)[0]
     speed = np.abs(np.diff(np.asarray(offsets)[r])) / DT   # the foot's x relative to the mass
     apex = int(round(float(fsm.t_apex[0]) / DT))
     assert speed[1:apex - 1].max() > 0.1, "the leg does not swing"
