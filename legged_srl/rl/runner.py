@@ -13,7 +13,8 @@ from ..config import class_to_dict
 
 # the learning rate of the critic-only updates of a fine-tune's warm-up (SrlPPO.start_critic_warmup)
 CRITIC_WARMUP_LR = 1e-3
-ADAPTIVE_MIN_LR = 1e-5   # rsl_rl's adaptive schedule never goes below it (PPO.update)
+ADAPTIVE_MIN_LR = 1e-5   # rsl_rl's adaptive schedule keeps its rate within these (PPO.update)
+ADAPTIVE_MAX_LR = 1e-2
 
 
 def rsl_rl_cfg(train_cfg):
@@ -47,10 +48,21 @@ def rsl_rl_cfg(train_cfg):
 
 
 def set_learning_rate(alg, schedule, lr):
-    """PPO's schedule and rate, and its optimizer's (rsl_rl writes the optimizer only when adapting)."""
+    """PPO's schedule and rate, and its optimizer's (rsl_rl writes the optimizer only when adapting);
+    a rate held in a device tensor (SrlPPO's) is written in place."""
     alg.schedule, alg.learning_rate = schedule, lr
     for group in alg.optimizer.param_groups:
-        group["lr"] = lr
+        if isinstance(group["lr"], torch.Tensor):
+            group["lr"].fill_(lr)
+        else:
+            group["lr"] = lr
+
+
+def adapted_learning_rate(lr, kl, desired_kl):
+    """rsl_rl's adaptive schedule on a device tensor: /1.5 above 2x the desired KL, x1.5 below half of it."""
+    down = kl > 2.0 * desired_kl
+    up = (kl < 0.5 * desired_kl) & (kl > 0.0)
+    return torch.where(down, (lr / 1.5).clamp_min(ADAPTIVE_MIN_LR), torch.where(up, (lr * 1.5).clamp_max(ADAPTIVE_MAX_LR), lr))
 
 
 class SrlPPO(PPO):
@@ -62,6 +74,28 @@ class SrlPPO(PPO):
 
     critic_warmup_left = 0
 
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._device_update = type(self.optimizer) is torch.optim.Adam and not (
+            self.rnd or self.symmetry or self.is_multi_gpu or self.actor.is_recurrent or self.critic.is_recurrent
+            or self.use_mixed_precision)
+        if self._device_update:
+            # fused Adam, its rate a device tensor that the adaptive schedule writes in place
+            params = [q for group in self.optimizer.param_groups for q in group["params"]]
+            lr = torch.tensor(float(self.learning_rate), device=self.device)
+            self.optimizer = torch.optim.Adam(params, lr=lr, fused=True)
+
+    def load(self, loaded_dict, load_cfg, strict):
+        lr = self.optimizer.param_groups[0]["lr"]
+        out = super().load(loaded_dict, load_cfg, strict)
+        if isinstance(lr, torch.Tensor):   # the stored rate (a float or a tensor) into our device tensor
+            stored = float(self.optimizer.param_groups[0]["lr"])
+            for group in self.optimizer.param_groups:
+                group["lr"] = lr
+            lr.fill_(stored)
+            self.learning_rate = stored
+        return out
+
     def start_critic_warmup(self, updates, critic_lr=CRITIC_WARMUP_LR):
         self.critic_warmup_left = int(updates)
         self._own_schedule = (self.schedule, self.learning_rate)
@@ -70,11 +104,11 @@ class SrlPPO(PPO):
 
     def update(self):
         if self.critic_warmup_left <= 0:
-            return super().update()
+            return self._update()
         self.critic_warmup_left -= 1
         kept = [q.detach().clone() for q in self.actor.parameters()]
         try:
-            return super().update()
+            return self._update()
         finally:
             with torch.no_grad():
                 for q, k in zip(self.actor.parameters(), kept):
@@ -82,6 +116,54 @@ class SrlPPO(PPO):
             if self.critic_warmup_left == 0:
                 schedule, lr = self._own_schedule
                 set_learning_rate(self, schedule, ADAPTIVE_MIN_LR if schedule == "adaptive" else lr)
+
+
+    def _update(self):
+        """PPO.update's epochs over shuffled mini-batches with no host read inside: the adaptive rate
+        is adapted on the device and the losses summed there, read once at the end. The same
+        arithmetic as rsl_rl's (tests/test_runner.py); rsl_rl's own for the features it adds
+        (RND, symmetry, recurrent models, mixed precision, several GPUs)."""
+        if not self._device_update:
+            return super().update()
+        lr = self.optimizer.param_groups[0]["lr"]
+        adaptive = self.desired_kl is not None and self.schedule == "adaptive"
+        sums = torch.zeros(3, device=self.device)
+        for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
+            advantages = batch.advantages.squeeze(-1)
+            if self.normalize_advantage_per_mini_batch:
+                advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+            self.actor(batch.observations, stochastic_output=True)
+            log_prob = self.actor.get_output_log_prob(batch.actions)
+            values = self.critic(batch.observations)
+            entropy = self.actor.output_entropy.mean()
+            if adaptive:
+                with torch.no_grad():
+                    kl = self.actor.get_kl_divergence(batch.old_distribution_params,
+                                                      self.actor.output_distribution_params).mean()
+                    lr.copy_(adapted_learning_rate(lr, kl, self.desired_kl))
+            ratio = torch.exp(log_prob - batch.old_actions_log_prob.squeeze(-1))
+            clipped = ratio.clamp(1.0 - self.clip_param, 1.0 + self.clip_param)
+            surrogate = torch.max(-advantages * ratio, -advantages * clipped).mean()
+            value_loss = (values - batch.returns).pow(2)
+            if self.use_clipped_value_loss:
+                v_clipped = batch.values + (values - batch.values).clamp(-self.clip_param, self.clip_param)
+                value_loss = torch.max(value_loss, (v_clipped - batch.returns).pow(2))
+            value_loss = value_loss.mean()
+            loss = surrogate + self.value_loss_coef * value_loss - self.entropy_coef * entropy
+            self.optimizer.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
+            torch.nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
+            self.optimizer.step()
+            sums += torch.stack([value_loss, surrogate, entropy]).detach()
+        obs = self.storage.observations.flatten(0, 1)
+        self.actor.update_normalization(obs)
+        self.critic.update_normalization(obs)
+        self.storage.clear()
+        n = self.num_learning_epochs * self.num_mini_batches
+        out = torch.cat([sums / n, lr.reshape(1)]).tolist()
+        self.learning_rate = out[3]
+        return {"value": out[0], "surrogate": out[1], "entropy": out[2]}
 
 
 class EpisodeLogger(Logger):
