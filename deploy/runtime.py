@@ -66,14 +66,11 @@ class SrlRuntime:
             self.to_robot = np.argsort(self.to_bundle)
         else:
             self.to_bundle = self.to_robot = np.arange(self.n)
-        self.frame_dim = observation.obs_dim(self.n)
-        self.history = int(m.get("obs_history", 1))   # frames the actor sees (bundles before it: 1)
-        dim = self.frame_dim * self.history
+        dim = observation.obs_dim(self.n)
         declared = [(t["name"], t["size"]) for t in m["observation"]]
         ours = [(t["name"], t["size"]) for t in observation.declaration(self.n)]
         if declared != ours or m["obs_dim"] != dim:
-            raise BundleError(f"bundle observation {declared} x {self.history} frames (dim {m['obs_dim']}) does not "
-                              f"match this runtime's {ours} x {self.history} (dim {dim})")
+            raise BundleError(f"bundle observation {declared} (dim {m['obs_dim']}) does not match this runtime's {ours} (dim {dim})")
         self.session = ort.InferenceSession(path, providers=["CPUExecutionProvider"])
         inp = self.session.get_inputs()[0]
         if inp.shape[-1] != dim:
@@ -93,9 +90,7 @@ class SrlRuntime:
         self.damping = np.zeros(self.num, dtype=bool)
         self.last_target = np.tile(self.default, (self.num, 1))   # bundle order; the damping mode holds it
         self.has_target = np.zeros(self.num, dtype=bool)          # a valid target since the start
-        self.last_obs = None                                          # the newest frame
-        self.frames = np.zeros((self.num, self.history, self.frame_dim), dtype=np.float32)
-        self.fresh = np.ones(self.num, dtype=bool)                    # the history restarts at the next step
+        self.last_obs = None
         # sim2sim only (0 on a robot): uniform noise on the observation, this times the declaration's
         # training noise, to check how a policy copes with noisy sensors
         self.obs_noise_level = 0.0
@@ -119,7 +114,6 @@ class SrlRuntime:
         ids = np.arange(self.num) if robot_ids is None else np.asarray(robot_ids)
         self.ff.gen.reset(ids, foot_x=com_x, ground_height=0.0)
         self.damping[ids] = False
-        self.fresh[ids] = True
 
     def _inputs(self, **arrays):
         """The inputs as (num_robots, size) float64 arrays; BundleError naming any of the wrong size."""
@@ -169,12 +163,10 @@ class SrlRuntime:
         values = observation.term_values(quat, lin_vel, gyro, q, dq, a_ff)
         noise = None
         if self.obs_noise_level:
-            noise = self.obs_noise_level * self._noise_rng.uniform(-1.0, 1.0, (len(q), self.frame_dim))
+            noise = self.obs_noise_level * self._noise_rng.uniform(-1.0, 1.0, (len(q), observation.obs_dim(self.n)))
         obs = np.nan_to_num(observation.build(values, self.n, noise=noise), nan=0.0, posinf=0.0, neginf=0.0).astype(np.float32)
         self.last_obs = obs
-        self.frames = observation.stack(self.frames, obs, self.fresh)
-        self.fresh[:] = False
-        a_fb = np.clip(self.session.run(None, {"obs": self.frames.reshape(self.num, -1)})[0].astype(np.float64), -1.0, 1.0)
+        a_fb = np.clip(self.session.run(None, {"obs": obs})[0].astype(np.float64), -1.0, 1.0)
         target = np.clip(a_ff + self.k_b * a_fb, self.lower, self.upper)
         measured = np.clip(np.where(np.isfinite(q), q, self.default), self.lower, self.upper)
         hold = np.where(self.has_target[:, None], self.last_target, measured)

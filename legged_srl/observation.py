@@ -10,10 +10,8 @@ use only functions numpy and torch share, so the deploy runtime computes the ver
     delta_action  n  a_ff - q, feedforward target minus joint angle (rad)
     joint_vel     n  joint velocities (rad/s)
 
-28 values for the X02-lite (n = 10), 32 for the Go2 (n = 12): one frame. ``noise`` is the half-width
-of the uniform noise added in training, in the term's own unit (before scaling). A task may feed the
-actor its last ``env.obs_history`` frames (``stack``), so that it can tell the joints' response to its
-targets (damping, latency); 1 is the paper's single frame.
+28 values for the X02-lite (n = 10), 32 for the Go2 (n = 12). ``noise`` is the half-width of the
+uniform noise added in training, in the term's own unit (before scaling).
 """
 from dataclasses import asdict, dataclass
 
@@ -90,13 +88,3 @@ def declaration(n_joints, terms=OBS_TERMS):
         start += d["size"]
         out.append(d)
     return out
-
-
-def stack(history, frame, fresh):
-    """The frame history, newest last: history (N, H, dim) without its oldest frame, then frame
-    (N, dim); the rows where ``fresh`` (N,) bool (a reset) hold H copies of frame. Flatten it
-    (N, H * dim) for the actor."""
-    xp = namespace(frame)
-    cat = np.concatenate if xp is np else xp.cat
-    shifted = cat([history[:, 1:], frame[:, None]], 1)
-    return xp.where(fresh[:, None, None], frame[:, None], shifted)

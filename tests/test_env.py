@@ -64,38 +64,10 @@ def test_observation_noise_level_scales_the_policy_noise():
         cfg.env.num_envs, cfg.env.obs_noise_level, cfg.domain_rand.enabled = 4, level, False
         env = task_registry.make_env("go2_jump", cfg, sim_backend="mujoco", sim_device="cpu")
         obs, _, _, _ = env.step(torch.zeros(4, env.num_actions))
-        out[level] = (obs["policy"] - obs["privileged"][:, :env.n_frame]).abs()
+        out[level] = (obs["policy"] - obs["privileged"][:, :env.n_obs]).abs()
     half = torch.as_tensor(observation.noise_vector(env.num_actions), dtype=torch.float32)
     assert out[0.0].max() == 0
     assert (out[1.0] <= half + 1e-6).all() and out[1.0].max() > 0.5 * half.max()
-
-
-def test_observation_history_stacks_the_frames_newest_last():
-    """env.obs_history = 3: the actor sees its last three frames (oldest first); a reset world's
-    history restarts with copies of its first frame."""
-    cfg, _ = task_registry.get_cfgs("go2_jump")
-    cfg.env.num_envs, cfg.env.obs_history, cfg.env.obs_noise_level, cfg.domain_rand.enabled = 4, 3, 0.0, False
-    env = task_registry.make_env("go2_jump", cfg, sim_backend="mujoco", sim_device="cpu")
-    f = env.n_frame
-    assert env.n_obs == 3 * f == 96
-    frames = lambda o: o["policy"].reshape(4, 3, f)  # noqa: E731
-    first = frames(env.get_observations())
-    for k in range(3):   # at the start, three copies of the first frame
-        torch.testing.assert_close(first[:, k], env.get_observations()["privileged"][:, :f])
-    prev = first
-    for _ in range(2):
-        obs, _, _, _ = env.step(torch.full((4, env.num_actions), 0.3))
-        now = frames(obs)
-        torch.testing.assert_close(now[:, :2], prev[:, 1:])               # shifted by one
-        torch.testing.assert_close(now[:, 2], obs["privileged"][:, :f])   # the newest frame
-        assert not torch.equal(now[:, 2], now[:, 1])
-        prev = now
-    env.reset_idx(torch.tensor([0]))
-    obs, _, _, _ = env.step(torch.full((4, env.num_actions), 0.3))
-    now = frames(obs)
-    for k in range(2):
-        torch.testing.assert_close(now[0, k], now[0, 2])   # world 0 restarted
-    torch.testing.assert_close(now[1:, :2], prev[1:, 1:])
 
 
 @pytest.mark.parametrize("task", TASKS)

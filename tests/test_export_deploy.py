@@ -20,10 +20,9 @@ from legged_srl.rl.runner import SrlRunner, rsl_rl_cfg
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
-def make(task, n=4, obs_history=1):
+def make(task, n=4):
     cfg, tcfg = task_registry.get_cfgs(task)
     cfg.env.num_envs = n
-    cfg.env.obs_history = obs_history
     cfg.domain_rand.enabled = False
     cfg.init_state.joint_noise = 0.0
     env = task_registry.make_env(task, cfg, sim_backend="mujoco", sim_device="cpu")
@@ -136,37 +135,6 @@ def test_runtime_observation_noise_is_off_unless_asked(bundle):
     diff = np.abs(rt.last_obs - clean)
     half = obs_decl.noise_vector(n)
     assert (diff <= half + 1e-5).all() and diff.max() > 0.5 * half.max()
-
-
-def test_runtime_feeds_the_actor_the_bundles_frame_history(tmp_path):
-    """A bundle trained on 2 frames: the runtime hands policy.onnx its last two frames (oldest
-    first), as the env does, and a reset robot restarts with two copies of its first frame."""
-    env, actor = make("go2_jump", n=2, obs_history=2)
-    export_bundle(actor, env, "go2_jump", str(tmp_path))
-    assert load_metadata(str(tmp_path / "policy.onnx"))["obs_history"] == 2
-    rt = SrlRuntime(str(tmp_path), num_robots=2)
-    rt.reset()
-    n = len(rt.default)
-    seen = []
-    for k in range(3):
-        state = [np.tile(x, (2, 1)) for x in ([1.0, 0, 0, 0], [0.1 * k, 0, 0], [0.2, 0, 0], rt.default, np.full(n, 0.5 * k))]
-        rt.step(*state)
-        seen.append(rt.last_obs.copy())
-        np.testing.assert_array_equal(rt.frames[:, 1], seen[-1])
-        np.testing.assert_array_equal(rt.frames[:, 0], seen[-2] if k else seen[-1])
-    rt.reset([1])
-    rt.step(*state)
-    np.testing.assert_array_equal(rt.frames[1, 0], rt.frames[1, 1])
-    np.testing.assert_array_equal(rt.frames[0, 0], seen[-1][0])
-    with pytest.raises(BundleError, match="dim 64"):   # its metadata must agree with its input
-        facts = load_metadata(str(tmp_path / "policy.onnx"))
-        facts["obs_history"] = 1
-        model = onnx.load(str(tmp_path / "policy.onnx"))
-        for p in model.metadata_props:
-            if p.key == "legged_srl":
-                p.value = json.dumps(facts)
-        onnx.save_model(model, str(tmp_path / "policy.onnx"))
-        SrlRuntime(str(tmp_path))
 
 
 def test_runtime_refuses_mismatched_bundle(bundle):

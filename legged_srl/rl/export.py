@@ -50,7 +50,6 @@ def bundle_facts(env, task):
         "stance_attitude_gain": list(env.ff.attitude_gain),
         "jump_distance": [float(v) for v in cfg.commands.jump_distance],
         "observation": observation.declaration(env.num_actions),
-        "obs_history": env.obs_history,
         "obs_dim": env.n_obs,
         "action_dim": env.num_actions,
         "foot_sites": list(cfg.asset.foot_sites),

@@ -77,15 +77,9 @@ class LeggedRobot(VecEnv):
         self.box = None if cfg.terrain.box_front_x is None else BoxCurriculum(cfg.terrain, self.model, self.sim,
                                                                               self.ff.gen, self.dt)
 
-        self.n_frame = observation.obs_dim(self.num_actions)
-        self.obs_history = int(cfg.env.obs_history)
-        if self.obs_history < 1:
-            raise ValueError(f"env.obs_history is {cfg.env.obs_history!r}; expected an integer >= 1 (frames the actor sees)")
-        self.n_obs = self.n_frame * self.obs_history
+        self.n_obs = observation.obs_dim(self.num_actions)
         # half-widths of the policy input's uniform noise (the declaration's, x env.obs_noise_level)
         self._obs_noise = t(observation.noise_vector(self.num_actions) * float(cfg.env.obs_noise_level))
-        self._obs_frames = torch.zeros(n, self.obs_history, self.n_frame, device=dev)
-        self._fresh = torch.ones(n, dtype=torch.bool, device=dev)   # worlds whose history restarts at the next frame
         self._episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
         self.episode_steps = torch.zeros(n, device=dev)   # steps since reset (the runner may randomize episode_length_buf)
         self.reset_buf = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -281,7 +275,6 @@ class LeggedRobot(VecEnv):
             if self.box is not None:
                 self.box.update(mask, self.time_out_buf, ended_on_box)
         self.dr.sample(mask)
-        self._fresh = self._fresh | mask
         qpos = self.default_qpos.repeat(n, 1)
         noise = (torch.rand(n, self.num_actions, generator=self.gen, device=self.device) * 2 - 1)
         qpos[:, self.qadr] += noise * float(self.cfg.init_state.joint_noise)
@@ -348,15 +341,12 @@ class LeggedRobot(VecEnv):
     def _compute_observations(self):
         values = observation.term_values(self.base_quat, self.lin_vel_base, self.ang_vel_base, self.q, self.dq, self.a_ff)
         clean = observation.build(values, self.num_actions)
-        noise = torch.rand(self.num_envs, self.n_frame, generator=self.gen, device=self.device) * 2 - 1
-        frame = torch.nan_to_num(clean + noise * self._obs_noise)
-        self._obs_frames = observation.stack(self._obs_frames, frame, self._fresh)
-        self._fresh = torch.zeros_like(self._fresh)
-        policy = self._obs_frames.flatten(1)
+        noise = torch.rand(self.num_envs, self.n_obs, generator=self.gen, device=self.device) * 2 - 1
+        policy = clean + noise * self._obs_noise
         state = (self.targets.state.long()[:, None] == self._state_ids).float()   # one-hot FSM state
         privileged = torch.cat([clean, self.base_pos[:, 2:3], self._slip_err(), self.targets.com_vel, state,
                                 self.contact.float(), self.dr.privileged()], -1)
         # finite by construction (non-finite worlds were reset above); the guard keeps one missed
         # world from reaching the policy, so the runner needs no per-step NaN check
-        privileged = torch.nan_to_num(privileged)
+        policy, privileged = torch.nan_to_num(policy), torch.nan_to_num(privileged)
         return TensorDict({"policy": policy, "privileged": privileged}, batch_size=[self.num_envs], device=self.device)

@@ -10,7 +10,6 @@ class LeggedRobotCfg(BaseConfig):
         num_actions = None              # = number of actuators of the model (checked)
         episode_length_s = 10.0         # 1000 control steps at 100 Hz (paper §3.4 termination)
         obs_noise_level = 1.0           # x the observation declaration's noise on the policy input (0: none)
-        obs_history = 1                 # observation frames the actor sees, newest last (1: the paper's)
 
     class asset:
         scene = None                    # MJCF scene under resources/robots/
