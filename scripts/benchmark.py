@@ -5,6 +5,7 @@ end-to-end PPO env-steps/s (rsl_rl learn loop), per task and number of envs.
     python scripts/benchmark.py --task go2_jump --num_envs 64 --sim mujoco warp --device cpu
     python scripts/benchmark.py --json out.json --ppo_iterations 3
     python scripts/benchmark.py --task go2_jump --num_envs 4096 --breakdown   # + where a PPO iteration goes
+    python scripts/benchmark.py --task go2_jump x02_jump --num_envs 4096 --ppo_update rsl_rl ours   # before / after
     python scripts/benchmark.py --task go2_jump --num_envs 64 --device cpu --feedforward   # + the SLIP FSM + IK alone
 
 A "physics step" is one MuJoCo step of one world; an env step is one 100 Hz control step of one env
@@ -54,10 +55,14 @@ def env_rate(env, seconds):
     return rate * env.num_envs
 
 
-def make_runner(env, train_cfg):
+def make_runner(env, train_cfg, update="ours"):
+    """update: "ours" (SrlPPO, no host read inside the update) or "rsl_rl" (its stock PPO, for comparison)."""
     from legged_srl.rl.runner import SrlRunner, rsl_rl_cfg
 
-    runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=None, device=str(env.device))
+    cfg = rsl_rl_cfg(train_cfg)
+    if update == "rsl_rl":
+        cfg["algorithm"]["class_name"] = "PPO"
+    runner = SrlRunner(env, cfg, log_dir=None, device=str(env.device))
     runner.learn(1)   # compile / capture outside the timing
     sync(env.device)
     return runner
@@ -145,6 +150,8 @@ def main(argv=None):
     p.add_argument("--device", default=None)
     p.add_argument("--seconds", type=positive(float), default=3.0, help="timing window per measurement")
     p.add_argument("--ppo_iterations", type=positive(int, zero=True), default=5, help="0 skips the PPO measurement")
+    p.add_argument("--ppo_update", nargs="+", default=["ours"], choices=("ours", "rsl_rl"),
+                   help="the PPO update(s) to time: ours, and rsl_rl's stock PPO.update for comparison")
     p.add_argument("--breakdown", action="store_true",
                    help="also time each part of a PPO iteration (act, env step, store, returns, update, log)")
     p.add_argument("--feedforward", action="store_true",
@@ -177,7 +184,7 @@ def main(argv=None):
             "mujoco_warp": mujoco_warp.__version__, "warp": warp.__version__}
     print(" ".join(f"{k}={v}" for k, v in info.items()))
     rows = []
-    print(f"{'task':<16}{'sim':<8}{'envs':>6}{'physics steps/s':>18}{'env steps/s':>14}{'PPO steps/s':>14}")
+    print(f"{'task':<16}{'sim':<8}{'envs':>6}{'physics steps/s':>18}{'env steps/s':>14}{'update':>8}{'PPO steps/s':>14}")
     for task in args.task:
         for sim in sims:
             for n in sizes:
@@ -185,30 +192,33 @@ def main(argv=None):
                 env_cfg.env.num_envs = n
                 apply_overrides(env_cfg, train_cfg, args.cfg, p)
                 env = task_registry.make_env(task, env_cfg, p, sim_backend=sim, sim_device=device)
-                row = {"task": task, "sim": sim, "num_envs": n,
-                       "physics_steps_per_s": physics_rate(env, args.seconds),
-                       "env_steps_per_s": env_rate(env, args.seconds)}
-                try:   # a PPO value rsl_rl refuses (--cfg)
-                    runner = make_runner(env, train_cfg) if args.ppo_iterations else None
-                except ValueError as e:
-                    p.error(str(e))
-                row["ppo_env_steps_per_s"] = ppo_rate(runner, args.ppo_iterations) if runner else None
-                if runner and args.breakdown:
-                    row["ppo_iteration_ms"] = ppo_breakdown(runner, args.ppo_iterations)
-                if args.feedforward and sim == sims[0]:   # the same on either simulator
-                    row["feedforward_ms"] = feedforward_ms(env_cfg, n, device, args.seconds)
-                rows.append(row)
-                ppo = f"{row['ppo_env_steps_per_s']:>14,.0f}" if row["ppo_env_steps_per_s"] else f"{'-':>14}"
-                print(f"{task:<16}{sim:<8}{n:>6}{row['physics_steps_per_s']:>18,.0f}{row['env_steps_per_s']:>14,.0f}{ppo}",
-                      flush=True)
-                del env, runner
+                base = {"task": task, "sim": sim, "num_envs": n,
+                        "physics_steps_per_s": physics_rate(env, args.seconds),
+                        "env_steps_per_s": env_rate(env, args.seconds)}
+                for update in args.ppo_update:
+                    row = {**base, "ppo_update": update}
+                    try:   # a PPO value rsl_rl refuses (--cfg)
+                        runner = make_runner(env, train_cfg, update) if args.ppo_iterations else None
+                    except ValueError as e:
+                        p.error(str(e))
+                    row["ppo_env_steps_per_s"] = ppo_rate(runner, args.ppo_iterations) if runner else None
+                    if runner and args.breakdown:
+                        row["ppo_iteration_ms"] = ppo_breakdown(runner, args.ppo_iterations)
+                    if args.feedforward and sim == sims[0] and update == args.ppo_update[0]:   # the same on either simulator
+                        row["feedforward_ms"] = feedforward_ms(env_cfg, n, device, args.seconds)
+                    rows.append(row)
+                    ppo = f"{row['ppo_env_steps_per_s']:>14,.0f}" if row["ppo_env_steps_per_s"] else f"{'-':>14}"
+                    print(f"{task:<16}{sim:<8}{n:>6}{row['physics_steps_per_s']:>18,.0f}{row['env_steps_per_s']:>14,.0f}"
+                          f"{update:>8}{ppo}", flush=True)
+                    del runner
+                del env
     if any("ppo_iteration_ms" in r for r in rows):
         print(f"\nms per PPO iteration ({', '.join(BREAKDOWN)}; a device sync after each part)")
-        print(f"{'task':<16}{'sim':<8}{'envs':>6}" + "".join(f"{k:>10}" for k in BREAKDOWN) + f"{'sum':>10}")
+        print(f"{'task':<16}{'sim':<8}{'envs':>6}{'update':>8}" + "".join(f"{k:>10}" for k in BREAKDOWN) + f"{'sum':>10}")
         for r in rows:
             b = r.get("ppo_iteration_ms")
             if b:
-                print(f"{r['task']:<16}{r['sim']:<8}{r['num_envs']:>6}" + "".join(f"{b[k]:>10.1f}" for k in BREAKDOWN)
+                print(f"{r['task']:<16}{r['sim']:<8}{r['num_envs']:>6}{r['ppo_update']:>8}" + "".join(f"{b[k]:>10.1f}" for k in BREAKDOWN)
                       + f"{sum(b.values()):>10.1f}")
     for r in rows:
         if "feedforward_ms" in r:

@@ -46,6 +46,20 @@ def test_benchmark_measures_both_cpu_backends_and_the_ppo_breakdown(tmp_path):
     assert "MujocoSim / WarpSim" in r.stdout
 
 
+def test_benchmark_times_our_ppo_update_against_rsl_rls(tmp_path):
+    """--ppo_update rsl_rl ours: one PPO row per update on the same env (before / after in one call)."""
+    out = tmp_path / "bench.json"
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "benchmark.py"), "--task", "go2_jump",
+                        "--num_envs", "4", "--sim", "mujoco", "--device", "cpu", "--seconds", "0.05",
+                        "--ppo_iterations", "1", "--ppo_update", "rsl_rl", "ours", "--json", str(out)],
+                       capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-2000:]
+    rows = json.loads(out.read_text())["results"]
+    assert [row["ppo_update"] for row in rows] == ["rsl_rl", "ours"]
+    assert all(row["ppo_env_steps_per_s"] > 0 for row in rows)
+    assert rows[0]["env_steps_per_s"] == rows[1]["env_steps_per_s"]   # one env, measured once
+
+
 def test_benchmark_bad_cfg_is_a_one_line_error():
     r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "benchmark.py"), "--task", "go2_jump",
                         "--num_envs", "4", "--sim", "mujoco", "--device", "cpu", "--cfg", "sim.no_such_key=1"],
