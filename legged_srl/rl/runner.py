@@ -1,5 +1,5 @@
 """The rsl_rl runner (rsl-rl-lib 5.5.1) for our env, on its extension points: a PPO subclass
-(the critic warm-up of a fine-tune), a Logger subclass (episode bookkeeping on the device, the env's
+(an update with no host read inside, fused Adam; the critic warm-up of a fine-tune), a Logger subclass (episode bookkeeping on the device, the env's
 statistics once per iteration, the iteration told to the env) and a runner subclass (checkpoints
 that carry the curriculum, gloo ranks on the CPU)."""
 import os
@@ -116,7 +116,6 @@ class SrlPPO(PPO):
             if self.critic_warmup_left == 0:
                 schedule, lr = self._own_schedule
                 set_learning_rate(self, schedule, ADAPTIVE_MIN_LR if schedule == "adaptive" else lr)
-
 
     def _update(self):
         """PPO.update's epochs over shuffled mini-batches with no host read inside: the adaptive rate
