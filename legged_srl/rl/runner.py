@@ -62,7 +62,8 @@ def adapted_learning_rate(lr, kl, desired_kl):
     """rsl_rl's adaptive schedule on a device tensor: /1.5 above 2x the desired KL, x1.5 below half of it."""
     down = kl > 2.0 * desired_kl
     up = (kl < 0.5 * desired_kl) & (kl > 0.0)
-    return torch.where(down, (lr / 1.5).clamp_min(ADAPTIVE_MIN_LR), torch.where(up, (lr * 1.5).clamp_max(ADAPTIVE_MAX_LR), lr))
+    raised = torch.where(up, (lr * 1.5).clamp_max(ADAPTIVE_MAX_LR), lr)
+    return torch.where(down, (lr / 1.5).clamp_min(ADAPTIVE_MIN_LR), raised)
 
 
 class SrlPPO(PPO):
