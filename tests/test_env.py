@@ -1,9 +1,11 @@
 """The jumping env: observation layout, reward signs, terminations, time-outs, NaN handling."""
 import math
+import sys
 
 import numpy as np
 import pytest
 import torch
+from torch.overrides import TorchFunctionMode
 
 from legged_srl import observation
 from legged_srl.envs import task_registry
@@ -12,10 +14,14 @@ from legged_srl.math import arrays
 from legged_srl.sim.base import all_worlds
 
 TASKS = ["x02_jump", "go2_jump"]
+ALL_DR_ROWS = {"joint_damping": [0.0, 1.0], "joint_frictionloss": [0.0, 0.3], "joint_armature": [0.005, 0.02],
+               "action_latency_steps": [0, 2]}   # the rows off in the task configs
 
 
-def make_env(task, n=4, dr=False, backend="mujoco", device="cpu", graph_step=True, terrain=None, **over):
-    """A small env; terrain: {key: value} onto cfg.terrain, over: onto cfg.control."""
+def make_env(task, n=4, dr=False, backend="mujoco", device="cpu", graph_step=True, terrain=None, dr_rows=None,
+             **over):
+    """A small env; terrain: {key: value} onto cfg.terrain, dr_rows onto cfg.domain_rand, over: onto
+    cfg.control."""
     cfg, _ = task_registry.get_cfgs(task)
     cfg.env.num_envs = n
     cfg.domain_rand.enabled = dr
@@ -23,6 +29,8 @@ def make_env(task, n=4, dr=False, backend="mujoco", device="cpu", graph_step=Tru
     cfg.sim.graph_step = graph_step
     for k, v in (terrain or {}).items():
         setattr(cfg.terrain, k, v)
+    for k, v in (dr_rows or {}).items():
+        setattr(cfg.domain_rand, k, v)
     for k, v in over.items():
         setattr(cfg.control, k, v)
     return task_registry.make_env(task, cfg, sim_backend=backend, sim_device=device)
@@ -392,6 +400,45 @@ def test_masked_step_matches_indexed_step(task):
         resets += int(d0.sum())
     assert resets >= 2
     torch.testing.assert_close(envs[1].sim.qpos, envs[0].sim.qpos, atol=1e-4, rtol=1e-4)
+
+
+class HostWork(TorchFunctionMode):
+    """Torch calls made by legged_srl that read the device from the host or hand it host data (a list
+    or numpy index, a tensor made from Python values): on a GPU each is a sync or a host-to-device
+    copy, and either makes the CUDA graph capture of the env step fail."""
+    READS = {"__bool__", "item", "tolist", "cpu", "numpy", "__float__", "__int__", "__index__"}
+    MAKES = {"tensor", "as_tensor", "asarray", "from_numpy", "new_tensor"}
+
+    def __init__(self):
+        super().__init__()
+        self.found = set()
+
+    def __torch_function__(self, func, types, args=(), kwargs=None):
+        kwargs = kwargs or {}
+        caller = sys._getframe(1)
+        if "legged_srl" in caller.f_code.co_filename:
+            name = getattr(func, "__name__", str(func))
+            index = args[1] if name in ("__getitem__", "__setitem__") and len(args) > 1 else ()
+            index = index if isinstance(index, tuple) else (index,)
+            if name in self.READS or name in self.MAKES or any(isinstance(i, (list, np.ndarray)) for i in index) \
+                    or any(isinstance(a, np.ndarray) for a in list(args) + list(kwargs.values())):
+                self.found.add(f"{name} at {caller.f_code.co_filename.split('legged_srl/')[-1]}:{caller.f_lineno}")
+        return func(*args, **kwargs)
+
+
+@pytest.mark.parametrize("task", TASKS + ["go2_box_jump"])
+def test_gpu_step_does_no_host_work(task):
+    """The step as the GPU runs it (masked resets and DR draws every step), every DR row on: no torch
+    call in it syncs with the host or copies host data to the device, so it can be captured."""
+    env = make_env(task, 4, dr=True, backend="warp", dr_rows=ALL_DR_ROWS)
+    env._sync_free = env.dr.sync_free = True
+    env.episode_length_buf = torch.tensor([0, 990, 995, 0])   # time-outs within the run
+    for _ in range(2):   # the capture, too, comes after two eager steps
+        env.step(torch.zeros(4, env.num_actions))
+    with HostWork() as mode:
+        for _ in range(20):
+            env.step(torch.rand(4, env.num_actions) * 2 - 1)
+    assert not mode.found, sorted(mode.found)
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="CUDA graph capture needs a GPU (run on the GPU machine)")

@@ -50,7 +50,9 @@ class DomainRandomizer:
         self.dev = sim.device
         self.nu = sim.model.nu
         self.base = int(base_body)
-        self._mass_chain = [self.base] + ancestors(sim.model, self.base)   # the subtrees its mass is part of
+        # the subtrees its mass is part of; a device index: a list index copies from the host every write
+        self._mass_chain = torch.tensor([self.base] + ancestors(sim.model, self.base), device=self.dev)
+        self.sync_free = self.dev.type != "cpu"   # draw every step instead of looking on the host first
         self.dt = float(control_dt)
         self.gen = torch.Generator(device=self.dev).manual_seed(int(seed))
         self.nom = {name: sim.nominal(name) for name in
@@ -166,7 +168,7 @@ class DomainRandomizer:
         start = (episode_step > 0) & (phase == 0)
         stop = (episode_step > g_len) & (phase == g_len)
         change = start | stop
-        if self.dev.type == "cpu" and not bool((due | change).any()):
+        if not self.sync_free and not bool((due | change).any()):
             return   # the CPU may look (no device to sync with): nothing due, nothing to draw
         ang = self._u((0, 2 * math.pi), n)
         v = self._u((0, c.push_vel_xy), n)
