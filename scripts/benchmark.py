@@ -55,6 +55,13 @@ def env_rate(env, seconds):
     return rate * env.num_envs
 
 
+def step_mode(env):
+    """'graph' where the env step replays as one CUDA graph, else 'eager' (the CPU, or a failed capture:
+    several times slower on a GPU)."""
+    captured = getattr(env, "_captured", None)
+    return "graph" if captured is not None and captured.graph is not None else "eager"
+
+
 def make_runner(env, train_cfg, update="ours"):
     """update: "ours" (SrlPPO, no host read inside the update) or "rsl_rl" (its stock PPO, for comparison)."""
     from legged_srl.rl.runner import SrlRunner, rsl_rl_cfg
@@ -184,7 +191,8 @@ def main(argv=None):
             "mujoco_warp": mujoco_warp.__version__, "warp": warp.__version__}
     print(" ".join(f"{k}={v}" for k, v in info.items()))
     rows = []
-    print(f"{'task':<16}{'sim':<8}{'envs':>6}{'physics steps/s':>18}{'env steps/s':>14}{'update':>8}{'PPO steps/s':>14}")
+    print(f"{'task':<16}{'sim':<8}{'envs':>6}{'physics steps/s':>18}{'env steps/s':>14}{'step':>7}{'update':>8}"
+          f"{'PPO steps/s':>14}")
     for task in args.task:
         for sim in sims:
             for n in sizes:
@@ -195,6 +203,7 @@ def main(argv=None):
                 base = {"task": task, "sim": sim, "num_envs": n,
                         "physics_steps_per_s": physics_rate(env, args.seconds),
                         "env_steps_per_s": env_rate(env, args.seconds)}
+                base["step_mode"] = step_mode(env)
                 for update in args.ppo_update:
                     row = {**base, "ppo_update": update}
                     try:   # a PPO value rsl_rl refuses (--cfg)
@@ -209,7 +218,7 @@ def main(argv=None):
                     rows.append(row)
                     ppo = f"{row['ppo_env_steps_per_s']:>14,.0f}" if row["ppo_env_steps_per_s"] else f"{'-':>14}"
                     print(f"{task:<16}{sim:<8}{n:>6}{row['physics_steps_per_s']:>18,.0f}{row['env_steps_per_s']:>14,.0f}"
-                          f"{update:>8}{ppo}", flush=True)
+                          f"{row['step_mode']:>7}{update:>8}{ppo}", flush=True)
                     del runner
                 del env
     if any("ppo_iteration_ms" in r for r in rows):
