@@ -481,6 +481,18 @@ def test_captured_step_matches_eager_step_on_the_gpu(task):
     assert not torch.allclose(noise[-1], noise[-2])
 
 
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="CUDA graph capture needs a GPU (run on the GPU machine)")
+@pytest.mark.parametrize("task", TASKS + ["go2_box_jump"])
+def test_step_with_every_dr_row_is_captured_on_the_gpu(task):
+    """Training's step (DR on, every row) replays as one CUDA graph: a capture that fails falls back to
+    the eager step, which runs several times slower."""
+    env = make_env(task, 64, dr=True, backend="warp", device="cuda:0", dr_rows=ALL_DR_ROWS)
+    for _ in range(6):
+        obs, rew, _, _ = env.step(torch.rand(64, env.num_actions, device="cuda:0") * 2 - 1)
+    assert env._captured.graph is not None and not env._captured.failed
+    assert torch.isfinite(obs["policy"]).all() and torch.isfinite(rew).all()
+
+
 def cached_constants_changed():
     """asarray's cached constants whose values are no longer those they were made from."""
     changed = []
