@@ -385,7 +385,7 @@ def test_masked_step_matches_indexed_step(task):
     and falls in the run. DR off and no joint noise, so the comparison does not depend on how
     many random numbers either path draws; the privileged observation is noise-free."""
     envs = [make_env(task, 4, backend="warp") for _ in range(2)]
-    envs[1]._sync_free = True
+    envs[1].dr.sync_free = True
     for env in envs:
         env.episode_length_buf = torch.tensor([0, 990, 995, 0])   # two time-outs within the run
     gen = torch.Generator().manual_seed(0)
@@ -431,7 +431,7 @@ def test_gpu_step_does_no_host_work(task):
     """The step as the GPU runs it (masked resets and DR draws every step), every DR row on: no torch
     call in it syncs with the host or copies host data to the device, so it can be captured."""
     env = make_env(task, 4, dr=True, backend="warp", dr_rows=ALL_DR_ROWS)
-    env._sync_free = env.dr.sync_free = True
+    env.dr.sync_free = True
     env.episode_length_buf = torch.tensor([0, 990, 995, 0])   # time-outs within the run
     for _ in range(2):   # the capture, too, comes after two eager steps
         env.step(torch.zeros(4, env.num_actions))

@@ -52,7 +52,8 @@ class DomainRandomizer:
         self.base = int(base_body)
         # the subtrees its mass is part of; a device index: a list index copies from the host every write
         self._mass_chain = torch.tensor([self.base] + ancestors(sim.model, self.base), device=self.dev)
-        self.sync_free = self.dev.type != "cpu"   # draw every step instead of looking on the host first
+        # masked draws (and the env's masked resets) every step on a GPU instead of looking on the host first
+        self.sync_free = self.dev.type != "cpu"
         self.dt = float(control_dt)
         self.gen = torch.Generator(device=self.dev).manual_seed(int(seed))
         self.nom = {name: sim.nominal(name) for name in

@@ -108,7 +108,6 @@ class LeggedRobot(VecEnv):
         self._sync_s = t([s for _, _, s in pairs])
         self.extras = {}
 
-        self._sync_free = dev.type == "cuda"   # masked resets every step instead of a host check
         use_graph = bool(cfg.sim.graph_step) and dev.type == "cuda" and hasattr(self.sim, "in_capture")
         self._captured = CapturedStep(self, self._captured_owners()) if use_graph else None
         self.reset_idx(torch.arange(n, device=dev))
@@ -264,7 +263,7 @@ class LeggedRobot(VecEnv):
         """Reset the masked worlds: new DR parameters, the default pose with joint noise, the SLIP
         reference at rest under the new CoM, zeroed trackers. Masked over all worlds (no host read
         on the GPU); on the CPU a step without resets returns at once."""
-        if not self._sync_free and not bool(mask.any()):
+        if not self.dr.sync_free and not bool(mask.any()):   # the GPU resets masked, as the DR draws
             return
         n = self.num_envs
         self.nan_resets += (self.nan_buf & mask).sum()
