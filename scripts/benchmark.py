@@ -202,8 +202,8 @@ def main(argv=None):
                 env = task_registry.make_env(task, env_cfg, p, sim_backend=sim, sim_device=device)
                 base = {"task": task, "sim": sim, "num_envs": n,
                         "physics_steps_per_s": physics_rate(env, args.seconds),
-                        "env_steps_per_s": env_rate(env, args.seconds)}
-                base["step_mode"] = step_mode(env)
+                        "env_steps_per_s": env_rate(env, args.seconds),
+                        "step_mode": step_mode(env)}   # after env_rate's steps, which capture the graph
                 for update in args.ppo_update:
                     row = {**base, "ppo_update": update}
                     try:   # a PPO value rsl_rl refuses (--cfg)
