@@ -10,6 +10,7 @@ from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from ..config import class_to_dict
+from .cuda_graph import CapturedCall, buffers_kept_in_place
 
 # the learning rate of the critic-only updates of a fine-tune's warm-up (SrlPPO.start_critic_warmup)
 CRITIC_WARMUP_LR = 1e-3
@@ -81,20 +82,26 @@ class SrlPPO(PPO):
             self.rnd or self.symmetry or self.is_multi_gpu or self.actor.is_recurrent or self.critic.is_recurrent
             or self.use_mixed_precision)
         if self._device_update:
-            # fused Adam, its rate a device tensor that the adaptive schedule writes in place
+            # fused Adam, its rate a device tensor that the adaptive schedule writes in place; on a GPU
+            # its step is captured with the rest of the mini-batch step (capturable)
             params = [q for group in self.optimizer.param_groups for q in group["params"]]
             lr = torch.tensor(float(self.learning_rate), device=self.device)
-            self.optimizer = torch.optim.Adam(params, lr=lr, fused=True)
+            self._capturable = torch.device(self.device).type == "cuda"
+            self.optimizer = torch.optim.Adam(params, lr=lr, fused=True, capturable=self._capturable)
+            self._act_call = CapturedCall(self._policy_step, self.device, "the policy step", warmup=2)
+            self._act_obs = None
+        self._gradient_steps = {}   # per schedule kind (adaptive or not): its captured mini-batch step
 
     def load(self, loaded_dict, load_cfg, strict):
         lr = self.optimizer.param_groups[0]["lr"]
         out = super().load(loaded_dict, load_cfg, strict)
         if isinstance(lr, torch.Tensor):   # the stored rate (a float or a tensor) into our device tensor
             stored = float(self.optimizer.param_groups[0]["lr"])
-            for group in self.optimizer.param_groups:
-                group["lr"] = lr
+            for group in self.optimizer.param_groups:   # a checkpoint's groups replace ours: ours back
+                group["lr"], group["capturable"] = lr, self._capturable
             lr.fill_(stored)
             self.learning_rate = stored
+        self._gradient_steps = {}   # the optimizer's state tensors were replaced: capture again
         return out
 
     def start_critic_warmup(self, updates, critic_lr=CRITIC_WARMUP_LR):
@@ -118,52 +125,99 @@ class SrlPPO(PPO):
                 schedule, lr = self._own_schedule
                 set_learning_rate(self, schedule, ADAPTIVE_MIN_LR if schedule == "adaptive" else lr)
 
+    def act(self, obs):
+        """rsl_rl's PPO.act (the same calls), as one CUDA graph on a GPU: obs is copied into a fixed
+        TensorDict; the transition holds the graph's outputs until the next act."""
+        if not self._device_update:
+            return super().act(obs)
+        if self._act_obs is None:
+            self._act_obs = obs.clone()
+        else:
+            self._act_obs.copy_(obs)
+        t = self.transition
+        t.actions, t.values, t.actions_log_prob, t.distribution_params = self._act_call()
+        t.hidden_states, t.observations = (None, None), obs
+        return t.actions
+
+    def _policy_step(self):
+        obs = self._act_obs
+        actions = self.actor(obs, stochastic_output=True).detach()
+        values = self.critic(obs).detach()
+        log_prob = self.actor.get_output_log_prob(actions).detach()
+        return actions, values, log_prob, tuple(p.detach() for p in self.actor.output_distribution_params)
+
     def _update(self):
         """PPO.update's epochs over shuffled mini-batches with no host read inside: the adaptive rate
-        is adapted on the device and the losses summed there, read once at the end. The same
-        arithmetic as rsl_rl's (tests/test_runner.py); rsl_rl's own for the features it adds
-        (RND, symmetry, recurrent models, mixed precision, several GPUs)."""
+        is adapted on the device and the losses summed there, read once at the end; on a GPU each
+        mini-batch step is one CUDA graph replay. The same arithmetic as rsl_rl's
+        (tests/test_runner.py); rsl_rl's own for the features it adds (RND, symmetry, recurrent
+        models, mixed precision, several GPUs)."""
         if not self._device_update:
             return super().update()
-        lr = self.optimizer.param_groups[0]["lr"]
+        st = self.storage
         adaptive = self.desired_kl is not None and self.schedule == "adaptive"
-        sums = torch.zeros(3, device=self.device)
-        for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
-            advantages = batch.advantages.squeeze(-1)
-            if self.normalize_advantage_per_mini_batch:
-                advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-            self.actor(batch.observations, stochastic_output=True)
-            log_prob = self.actor.get_output_log_prob(batch.actions)
-            values = self.critic(batch.observations)
-            entropy = self.actor.output_entropy.mean()
-            if adaptive:
-                with torch.no_grad():
-                    kl = self.actor.get_kl_divergence(batch.old_distribution_params,
-                                                      self.actor.output_distribution_params).mean()
-                    lr.copy_(adapted_learning_rate(lr, kl, self.desired_kl))
-            ratio = torch.exp(log_prob - batch.old_actions_log_prob.squeeze(-1))
-            clipped = ratio.clamp(1.0 - self.clip_param, 1.0 + self.clip_param)
-            surrogate = torch.max(-advantages * ratio, -advantages * clipped).mean()
-            value_loss = (values - batch.returns).pow(2)
-            if self.use_clipped_value_loss:
-                v_clipped = batch.values + (values - batch.values).clamp(-self.clip_param, self.clip_param)
-                value_loss = torch.max(value_loss, (v_clipped - batch.returns).pow(2))
-            value_loss = value_loss.mean()
-            loss = surrogate + self.value_loss_coef * value_loss - self.entropy_coef * entropy
-            self.optimizer.zero_grad()
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
-            torch.nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
-            self.optimizer.step()
-            sums += torch.stack([value_loss, surrogate, entropy]).detach()
-        obs = self.storage.observations.flatten(0, 1)
-        self.actor.update_normalization(obs)
-        self.critic.update_normalization(obs)
-        self.storage.clear()
+        if adaptive not in self._gradient_steps:
+            self._gradient_steps[adaptive] = CapturedCall(lambda: self._gradient_step(adaptive), self.device,
+                                                          "the PPO mini-batch step", warmup=3)
+        step = self._gradient_steps[adaptive]
+        mini_batch = st.num_envs * st.num_transitions_per_env // self.num_mini_batches
+        if getattr(self, "_advantages", None) is None or self._advantages.shape != st.advantages.flatten(0, 1).shape:
+            self._advantages = torch.empty_like(st.advantages.flatten(0, 1))
+            self._batch = torch.zeros(mini_batch, dtype=torch.long, device=self.device)
+            self._sums = torch.zeros(3, device=self.device)
+        self._advantages.copy_(st.advantages.flatten(0, 1))   # compute_returns assigns a new tensor
+        self._sums.zero_()
+        # rsl_rl's mini_batch_generator: one permutation, the same mini-batches in every epoch
+        indices = torch.randperm(self.num_mini_batches * mini_batch, device=self.device)
+        for _ in range(self.num_learning_epochs):
+            for i in range(self.num_mini_batches):
+                self._batch.copy_(indices[i * mini_batch:(i + 1) * mini_batch])
+                step()
+        obs = st.observations.flatten(0, 1)
+        with buffers_kept_in_place([self.actor, self.critic]):
+            self.actor.update_normalization(obs)
+            self.critic.update_normalization(obs)
+        st.clear()
+        lr = self.optimizer.param_groups[0]["lr"]
         n = self.num_learning_epochs * self.num_mini_batches
-        out = torch.cat([sums / n, lr.reshape(1)]).tolist()
+        out = torch.cat([self._sums / n, lr.reshape(1)]).tolist()
         self.learning_rate = out[3]
         return {"value": out[0], "surrogate": out[1], "entropy": out[2]}
+
+    def _gradient_step(self, adaptive):
+        """One PPO gradient step on the mini-batch ``self._batch`` (indices into the flat rollout)."""
+        st, idx = self.storage, self._batch
+        flat = lambda x: x.flatten(0, 1)[idx]  # noqa: E731
+        observations, actions, returns = st.observations.flatten(0, 1)[idx], flat(st.actions), flat(st.returns)
+        old_values, old_log_prob = flat(st.values), flat(st.actions_log_prob).squeeze(-1)
+        old_params = tuple(flat(p) for p in st.distribution_params)
+        advantages = self._advantages[idx].squeeze(-1)
+        if self.normalize_advantage_per_mini_batch:
+            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        self.actor(observations, stochastic_output=True)
+        log_prob = self.actor.get_output_log_prob(actions)
+        values = self.critic(observations)
+        entropy = self.actor.output_entropy.mean()
+        lr = self.optimizer.param_groups[0]["lr"]
+        if adaptive:
+            with torch.no_grad():
+                kl = self.actor.get_kl_divergence(old_params, self.actor.output_distribution_params).mean()
+                lr.copy_(adapted_learning_rate(lr, kl, self.desired_kl))
+        ratio = torch.exp(log_prob - old_log_prob)
+        clipped = ratio.clamp(1.0 - self.clip_param, 1.0 + self.clip_param)
+        surrogate = torch.max(-advantages * ratio, -advantages * clipped).mean()
+        value_loss = (values - returns).pow(2)
+        if self.use_clipped_value_loss:
+            v_clipped = old_values + (values - old_values).clamp(-self.clip_param, self.clip_param)
+            value_loss = torch.max(value_loss, (v_clipped - returns).pow(2))
+        value_loss = value_loss.mean()
+        loss = surrogate + self.value_loss_coef * value_loss - self.entropy_coef * entropy
+        self.optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.actor.parameters(), self.max_grad_norm)
+        torch.nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
+        self.optimizer.step()
+        self._sums += torch.stack([value_loss, surrogate, entropy]).detach()
 
 
 class EpisodeLogger(Logger):
