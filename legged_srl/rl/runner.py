@@ -6,6 +6,7 @@ import os
 
 import torch
 from rsl_rl.algorithms import PPO
+from rsl_rl.modules.distribution import GaussianDistribution
 from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
@@ -78,7 +79,8 @@ class SrlPPO(PPO):
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        self._device_update = type(self.optimizer) is torch.optim.Adam and not (
+        self._device_update = type(self.optimizer) is torch.optim.Adam and isinstance(
+            self.actor.distribution, GaussianDistribution) and not (
             self.rnd or self.symmetry or self.is_multi_gpu or self.actor.is_recurrent or self.critic.is_recurrent
             or self.use_mixed_precision)
         if self._device_update:
@@ -126,14 +128,17 @@ class SrlPPO(PPO):
                 set_learning_rate(self, schedule, ADAPTIVE_MIN_LR if schedule == "adaptive" else lr)
 
     def act(self, obs):
-        """rsl_rl's PPO.act (the same calls), as one CUDA graph on a GPU: obs is copied into a fixed
-        TensorDict; the transition holds the graph's outputs until the next act."""
+        """rsl_rl's PPO.act as one CUDA graph on a GPU: obs is copied into a fixed TensorDict and the
+        action noise drawn before the replay (random numbers cannot be drawn inside the capture); the
+        transition holds the graph's outputs until the next act."""
         if not self._device_update:
             return super().act(obs)
         if self._act_obs is None:
             self._act_obs = obs.clone()
+            self._noise = torch.empty(obs.batch_size[0], self.actor.distribution.output_dim, device=self.device)
         else:
             self._act_obs.copy_(obs)
+        self._noise.normal_()   # as torch.normal(mean, std) draws: mean + std * N(0, 1)
         t = self.transition
         t.actions, t.values, t.actions_log_prob, t.distribution_params = self._act_call()
         t.hidden_states, t.observations = (None, None), obs
@@ -141,10 +146,16 @@ class SrlPPO(PPO):
 
     def _policy_step(self):
         obs = self._act_obs
-        actions = self.actor(obs, stochastic_output=True).detach()
+        self._distribution(obs)
+        mean, std = self.actor.output_distribution_params
+        actions = (mean + std * self._noise).detach()
         values = self.critic(obs).detach()
         log_prob = self.actor.get_output_log_prob(actions).detach()
-        return actions, values, log_prob, tuple(p.detach() for p in self.actor.output_distribution_params)
+        return actions, values, log_prob, (mean.detach(), std.detach())
+
+    def _distribution(self, obs):
+        """The actor's action distribution for obs, without the sample its forward draws."""
+        self.actor.distribution.update(self.actor.mlp(self.actor.get_latent(obs)))
 
     def _update(self):
         """PPO.update's epochs over shuffled mini-batches with no host read inside: the adaptive rate
@@ -194,7 +205,7 @@ class SrlPPO(PPO):
         advantages = self._advantages[idx].squeeze(-1)
         if self.normalize_advantage_per_mini_batch:
             advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-        self.actor(observations, stochastic_output=True)
+        self._distribution(observations)
         log_prob = self.actor.get_output_log_prob(actions)
         values = self.critic(observations)
         entropy = self.actor.output_entropy.mean()
