@@ -86,27 +86,72 @@ def test_update_keeps_the_normalizer_buffers_in_place():
     torch.testing.assert_close(std, torch.sqrt(norm._var))
 
 
+def test_act_draws_what_rsl_rl_draws():
+    """Our act (the noise drawn before the policy step) samples the actions rsl_rl's PPO.act samples
+    from the same seed, with the same values, log-probabilities and distribution."""
+    cfg, tcfg = task_registry.get_cfgs("go2_jump")
+    cfg.env.num_envs, cfg.domain_rand.enabled = 8, False
+    env = task_registry.make_env("go2_jump", cfg, sim_backend="mujoco", sim_device="cpu")
+    alg = SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device="cpu").alg
+    obs = env.get_observations()
+    with torch.no_grad():
+        torch.manual_seed(3)
+        ours = alg.act(obs)
+        got = (ours.clone(), alg.transition.values.clone(), alg.transition.actions_log_prob.clone(),
+               *(p.clone() for p in alg.transition.distribution_params))
+        torch.manual_seed(3)
+        want = (PPO.act(alg, obs), alg.transition.values, alg.transition.actions_log_prob,
+                *alg.transition.distribution_params)
+    for a, b in zip(got, want):
+        torch.testing.assert_close(a, b.expand_as(a))
+
+
+def _gpu_ppo(num_envs=256):
+    cfg, tcfg = task_registry.get_cfgs("go2_jump")
+    cfg.env.num_envs, cfg.domain_rand.enabled = num_envs, False
+    env = task_registry.make_env("go2_jump", cfg, sim_backend="warp", sim_device="cuda:0")
+    torch.manual_seed(0)
+    runner = SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device="cuda:0")
+    runner.learn(1)   # the policy step and the mini-batch step are captured in the first iteration
+    return runner, tcfg
+
+
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="CUDA graph capture needs a GPU (run on the GPU machine)")
 def test_captured_act_and_update_match_eager_on_the_gpu(monkeypatch):
-    """Two PPO iterations with the policy step and the mini-batch step replayed from CUDA graphs end
-    with the parameters, normalizer and rate of the same iterations run eagerly."""
-    runs = []
-    for captured in (False, True):
+    """From one state and one rollout (MuJoCo Warp is not bitwise reproducible, so the comparison
+    shares the rollout): the replayed policy step gives the eager one's outputs, and two updates
+    replayed from the graphs end with the parameters, normalizer and rate of two eager ones."""
+    runner, tcfg = _gpu_ppo()
+    alg = runner.alg
+    assert alg._act_call.graph is not None and alg._gradient_steps[True].graph is not None
+    rollout(alg, runner.env, tcfg.runner.num_steps_per_env)
+    stored = {k: v.clone() for k, v in vars(alg.storage).items() if isinstance(v, torch.Tensor)}
+    obs = runner.env.get_observations()
+    state = copy.deepcopy((alg.actor.state_dict(), alg.critic.state_dict(), alg.optimizer.state_dict()))
+    outs = []
+    for captured in (True, False):
         with monkeypatch.context() as m:
             if not captured:
                 m.setattr(CapturedCall, "__call__", lambda self: self.fn())
-            cfg, tcfg = task_registry.get_cfgs("go2_jump")
-            cfg.env.num_envs, cfg.domain_rand.enabled = 64, False
-            env = task_registry.make_env("go2_jump", cfg, sim_backend="warp", sim_device="cuda:0")
-            torch.manual_seed(0)
-            runner = SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device="cuda:0")
-            runner.learn(2)
-            alg = runner.alg
-            if captured:
-                assert alg._act_call.graph is not None and alg._gradient_steps[True].graph is not None
-            runs.append(({**alg.actor.state_dict(), **{"critic." + k: v for k, v in alg.critic.state_dict().items()}},
-                         alg.learning_rate))
-    (eager, lr_eager), (graph, lr_graph) = runs
+            alg.actor.load_state_dict(state[0])
+            alg.critic.load_state_dict(state[1])
+            if not captured:   # (the captured run goes first, from this state; a load would replace
+                alg.optimizer.load_state_dict(copy.deepcopy(state[2]))   # the tensors its graph reads)
+            with torch.no_grad():
+                alg._noise.zero_()
+                alg._act_obs.copy_(obs)
+                act = tuple(t.clone() for t in alg._act_call()[:3])
+            for _ in range(2):
+                for k, v in stored.items():
+                    getattr(alg.storage, k).copy_(v)
+                alg.storage.step = tcfg.runner.num_steps_per_env
+                torch.manual_seed(5)
+                alg.update()
+            params = {**alg.actor.state_dict(), **{"critic." + k: v for k, v in alg.critic.state_dict().items()}}
+            outs.append((act, {k: v.clone() for k, v in params.items()}, alg.learning_rate))
+    (act_g, graph, lr_g), (act_e, eager, lr_e) = outs
+    for a, b in zip(act_g, act_e):
+        torch.testing.assert_close(a, b)
     for k in eager:
         torch.testing.assert_close(graph[k], eager[k], atol=1e-5, rtol=1e-4, msg=k)
-    assert lr_graph == pytest.approx(lr_eager, rel=1e-5)
+    assert lr_g == pytest.approx(lr_e, rel=1e-5)
