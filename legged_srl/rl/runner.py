@@ -93,6 +93,7 @@ class SrlPPO(PPO):
             self._act_call = CapturedCall(self._policy_step, self.device, "the policy step", warmup=2)
             self._act_obs = None
         self._gradient_steps = {}   # per schedule kind (adaptive or not): its captured mini-batch step
+        self._advantages = None     # the update's fixed copy of the rollout's advantages
 
     def load(self, loaded_dict, load_cfg, strict):
         lr = self.optimizer.param_groups[0]["lr"]
@@ -172,7 +173,7 @@ class SrlPPO(PPO):
                                                           "the PPO mini-batch step", warmup=3)
         step = self._gradient_steps[adaptive]
         mini_batch = st.num_envs * st.num_transitions_per_env // self.num_mini_batches
-        if getattr(self, "_advantages", None) is None or self._advantages.shape != st.advantages.flatten(0, 1).shape:
+        if self._advantages is None or self._advantages.shape != st.advantages.flatten(0, 1).shape:
             self._advantages = torch.empty_like(st.advantages.flatten(0, 1))
             self._batch = torch.zeros(mini_batch, dtype=torch.long, device=self.device)
             self._sums = torch.zeros(3, device=self.device)
