@@ -192,7 +192,7 @@ def main(argv=None):
     print(" ".join(f"{k}={v}" for k, v in info.items()))
     rows = []
     print(f"{'task':<16}{'sim':<8}{'envs':>6}{'physics steps/s':>18}{'env steps/s':>14}{'step':>7}{'update':>8}"
-          f"{'PPO steps/s':>14}")
+          f"{'PPO':>7}{'PPO steps/s':>14}")
     for task in args.task:
         for sim in sims:
             for n in sizes:
@@ -211,6 +211,8 @@ def main(argv=None):
                     except ValueError as e:
                         p.error(str(e))
                     row["ppo_env_steps_per_s"] = ppo_rate(runner, args.ppo_iterations) if runner else None
+                    # our PPO's policy and mini-batch steps as CUDA graphs, or not (rsl_rl's; the CPU; a failed capture)
+                    row["ppo_mode"] = ("graph" if getattr(runner.alg, "graphs_captured", False) else "eager") if runner else "-"
                     if runner and args.breakdown:
                         row["ppo_iteration_ms"] = ppo_breakdown(runner, args.ppo_iterations)
                     if args.feedforward and sim == sims[0] and update == args.ppo_update[0]:   # the same on either simulator
@@ -218,7 +220,7 @@ def main(argv=None):
                     rows.append(row)
                     ppo = f"{row['ppo_env_steps_per_s']:>14,.0f}" if row["ppo_env_steps_per_s"] else f"{'-':>14}"
                     print(f"{task:<16}{sim:<8}{n:>6}{row['physics_steps_per_s']:>18,.0f}{row['env_steps_per_s']:>14,.0f}"
-                          f"{row['step_mode']:>7}{update:>8}{ppo}", flush=True)
+                          f"{row['step_mode']:>7}{update:>8}{row['ppo_mode']:>7}{ppo}", flush=True)
                     del runner
                 del env
     if any("ppo_iteration_ms" in r for r in rows):

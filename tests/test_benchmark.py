@@ -26,7 +26,7 @@ def test_benchmark_measures_both_cpu_backends_and_the_ppo_breakdown(tmp_path):
     for row in rows.values():
         assert row["num_envs"] == 4
         assert row["physics_steps_per_s"] > 0 and row["env_steps_per_s"] > 0 and row["ppo_env_steps_per_s"] > 0
-        assert row["step_mode"] == "eager"   # no CUDA graph on the CPU
+        assert row["step_mode"] == row["ppo_mode"] == "eager"   # no CUDA graph on the CPU
         parts = row["ppo_iteration_ms"]
         assert set(parts) == {"act", "env_step", "store", "returns", "update", "log"}
         assert all(v >= 0 for v in parts.values()) and parts["env_step"] > 0 and parts["update"] > 0

@@ -123,7 +123,7 @@ def test_captured_act_and_update_match_eager_on_the_gpu(monkeypatch):
     replayed from the graphs end with the parameters, normalizer and rate of two eager ones."""
     runner, tcfg = _gpu_ppo()
     alg = runner.alg
-    assert alg._act_call.graph is not None and alg._gradient_steps[True].graph is not None
+    assert alg.graphs_captured
     rollout(alg, runner.env, tcfg.runner.num_steps_per_env)
     stored = {k: v.clone() for k, v in vars(alg.storage).items() if isinstance(v, torch.Tensor)}
     obs = runner.env.get_observations()

@@ -128,6 +128,14 @@ class SrlPPO(PPO):
                 schedule, lr = self._own_schedule
                 set_learning_rate(self, schedule, ADAPTIVE_MIN_LR if schedule == "adaptive" else lr)
 
+    @property
+    def graphs_captured(self):
+        """True once the policy step and every mini-batch step replay CUDA graphs (on a GPU, from the
+        first iteration on; a failed capture leaves them eager, with a warning)."""
+        steps = list(self._gradient_steps.values())
+        return self._device_update and self._act_call.graph is not None and bool(steps) and \
+            all(s.graph is not None for s in steps)
+
     def act(self, obs):
         """rsl_rl's PPO.act as one CUDA graph on a GPU: obs is copied into a fixed TensorDict and the
         action noise drawn before the replay (random numbers cannot be drawn inside the capture); the
