@@ -14,7 +14,7 @@ from legged_srl.rl.runner import SrlRunner, rsl_rl_cfg, set_learning_rate
 def rollout(alg, env, steps):
     obs = env.get_observations()
     alg.train_mode()
-    with torch.no_grad():
+    with torch.inference_mode():   # as rsl_rl's learn loop (and our act's fixed inputs) run it
         for _ in range(steps):
             actions = alg.act(obs)
             obs, rew, done, extras = env.step(actions)
@@ -125,7 +125,6 @@ def test_captured_act_and_update_match_eager_on_the_gpu(monkeypatch):
     alg = runner.alg
     assert alg.graphs_captured
     rollout(alg, runner.env, tcfg.runner.num_steps_per_env)
-    stored = {k: v.clone() for k, v in vars(alg.storage).items() if isinstance(v, torch.Tensor)}
     obs = runner.env.get_observations()
     state = copy.deepcopy((alg.actor.state_dict(), alg.critic.state_dict(), alg.optimizer.state_dict()))
     outs = []
@@ -137,14 +136,11 @@ def test_captured_act_and_update_match_eager_on_the_gpu(monkeypatch):
             alg.critic.load_state_dict(state[1])
             if not captured:   # (the captured run goes first, from this state; a load would replace
                 alg.optimizer.load_state_dict(copy.deepcopy(state[2]))   # the tensors its graph reads)
-            with torch.no_grad():
+            with torch.inference_mode():   # the policy step's inputs are inference tensors (learn's rollout)
                 alg._noise.zero_()
                 alg._act_obs.copy_(obs)
                 act = tuple(t.clone() for t in alg._act_call()[:3])
-            for _ in range(2):
-                for k, v in stored.items():
-                    getattr(alg.storage, k).copy_(v)
-                alg.storage.step = tcfg.runner.num_steps_per_env
+            for _ in range(2):   # (an update reads the rollout and leaves it as it was)
                 torch.manual_seed(5)
                 alg.update()
             params = {**alg.actor.state_dict(), **{"critic." + k: v for k, v in alg.critic.state_dict().items()}}
