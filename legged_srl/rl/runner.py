@@ -1,5 +1,6 @@
 """The rsl_rl runner (rsl-rl-lib 5.5.1) for our env, on its extension points: a PPO subclass (an
-update with no host read inside, fused Adam; the critic warm-up of a fine-tune), a Logger subclass
+update with no host read inside, fused Adam, the policy step and each mini-batch step replayed from
+CUDA graphs on a GPU; the critic warm-up of a fine-tune), a Logger subclass
 (episode bookkeeping on the device, the env's statistics once per iteration, the iteration told to
 the env) and a runner subclass (checkpoints that carry the curriculum, gloo ranks on the CPU)."""
 import os
