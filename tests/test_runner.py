@@ -22,17 +22,28 @@ def rollout(alg, env, steps):
         alg.compute_returns(obs)
 
 
+def _runner(num_envs, backend, device, **algorithm):
+    """A go2_jump runner (DR off, seed 0) with the given PPO algorithm settings."""
+    cfg, tcfg = task_registry.get_cfgs("go2_jump")
+    cfg.env.num_envs, cfg.domain_rand.enabled = num_envs, False
+    for k, v in algorithm.items():
+        setattr(tcfg.algorithm, k, v)
+    env = task_registry.make_env("go2_jump", cfg, sim_backend=backend, sim_device=device)
+    torch.manual_seed(0)
+    return SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device=device), tcfg
+
+
+def _cpu_ppo(**algorithm):
+    runner, tcfg = _runner(8, "mujoco", "cpu", **algorithm)
+    return runner.alg, runner.env, tcfg
+
+
 @pytest.mark.parametrize("schedule", ["adaptive", "fixed"])
 def test_device_update_matches_rsl_rl(schedule):
     """One iteration from the same rollout and seed: the same parameters, rate and losses as
     rsl_rl's PPO.update with its plain Adam, to float tolerance."""
-    cfg, tcfg = task_registry.get_cfgs("go2_jump")
-    cfg.env.num_envs, cfg.domain_rand.enabled = 8, False
-    tcfg.algorithm.schedule = schedule
-    tcfg.algorithm.desired_kl = 1e-4   # small: the adaptive rate moves at every mini-batch
-    env = task_registry.make_env("go2_jump", cfg, sim_backend="mujoco", sim_device="cpu")
-    torch.manual_seed(0)
-    alg = SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device="cpu").alg
+    # desired_kl small: the adaptive rate moves at every mini-batch
+    alg, env, tcfg = _cpu_ppo(schedule=schedule, desired_kl=1e-4)
     assert isinstance(alg.optimizer.param_groups[0]["lr"], torch.Tensor) and alg.optimizer.defaults["fused"]
     rollout(alg, env, tcfg.runner.num_steps_per_env)
     start = [q.detach().clone() for q in alg.actor.parameters()]
@@ -72,11 +83,7 @@ def test_learning_rate_tensor_survives_a_checkpoint(tmp_path):
 def test_update_keeps_the_normalizer_buffers_in_place():
     """rsl_rl's normalizer assigns a new std each update; ours copies it into the tensor a captured
     policy step reads."""
-    cfg, tcfg = task_registry.get_cfgs("go2_jump")
-    cfg.env.num_envs, cfg.domain_rand.enabled = 8, False
-    env = task_registry.make_env("go2_jump", cfg, sim_backend="mujoco", sim_device="cpu")
-    torch.manual_seed(0)
-    alg = SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device="cpu").alg
+    alg, env, tcfg = _cpu_ppo()
     norm = alg.actor.obs_normalizer
     std = norm._std
     before = std.clone()
@@ -89,10 +96,7 @@ def test_update_keeps_the_normalizer_buffers_in_place():
 def test_act_draws_what_rsl_rl_draws():
     """Our act (the noise drawn before the policy step) samples the actions rsl_rl's PPO.act samples
     from the same seed, with the same values, log-probabilities and distribution."""
-    cfg, tcfg = task_registry.get_cfgs("go2_jump")
-    cfg.env.num_envs, cfg.domain_rand.enabled = 8, False
-    env = task_registry.make_env("go2_jump", cfg, sim_backend="mujoco", sim_device="cpu")
-    alg = SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device="cpu").alg
+    alg, env, _ = _cpu_ppo()
     obs = env.get_observations()
     with torch.no_grad():
         torch.manual_seed(3)
@@ -107,11 +111,7 @@ def test_act_draws_what_rsl_rl_draws():
 
 
 def _gpu_ppo(num_envs=256):
-    cfg, tcfg = task_registry.get_cfgs("go2_jump")
-    cfg.env.num_envs, cfg.domain_rand.enabled = num_envs, False
-    env = task_registry.make_env("go2_jump", cfg, sim_backend="warp", sim_device="cuda:0")
-    torch.manual_seed(0)
-    runner = SrlRunner(env, rsl_rl_cfg(tcfg), log_dir=None, device="cuda:0")
+    runner, tcfg = _runner(num_envs, "warp", "cuda:0")
     runner.learn(1)   # the policy step and the mini-batch step are captured in the first iteration
     return runner, tcfg
 

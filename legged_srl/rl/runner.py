@@ -182,7 +182,7 @@ class SrlPPO(PPO):
                                                           "the PPO mini-batch step", warmup=3)
         step = self._gradient_steps[adaptive]
         mini_batch = st.num_envs * st.num_transitions_per_env // self.num_mini_batches
-        if self._advantages is None or self._advantages.shape != st.advantages.flatten(0, 1).shape:
+        if self._advantages is None:   # the rollout's size is fixed: the fixed inputs once
             self._advantages = torch.empty_like(st.advantages.flatten(0, 1))
             self._batch = torch.zeros(mini_batch, dtype=torch.long, device=self.device)
             self._sums = torch.zeros(3, device=self.device)
@@ -208,8 +208,8 @@ class SrlPPO(PPO):
     def _gradient_step(self, adaptive):
         """One PPO gradient step on the mini-batch ``self._batch`` (indices into the flat rollout)."""
         st, idx = self.storage, self._batch
-        flat = lambda x: x.flatten(0, 1)[idx]  # noqa: E731
-        observations, actions, returns = st.observations.flatten(0, 1)[idx], flat(st.actions), flat(st.returns)
+        flat = lambda x: x.flatten(0, 1)[idx]  # noqa: E731 (tensors and the observations' TensorDict alike)
+        observations, actions, returns = flat(st.observations), flat(st.actions), flat(st.returns)
         old_values, old_log_prob = flat(st.values), flat(st.actions_log_prob).squeeze(-1)
         old_params = tuple(flat(p) for p in st.distribution_params)
         advantages = self._advantages[idx].squeeze(-1)
