@@ -427,7 +427,7 @@ class HostWork(TorchFunctionMode):
 
 
 @pytest.mark.parametrize("task", TASKS + ["go2_box_jump"])
-def test_gpu_step_does_no_host_work(task):
+def test_graph_step_path_does_no_host_work(task):
     """The step as the GPU runs it (masked resets and DR draws every step), every DR row on: no torch
     call in it syncs with the host or copies host data to the device, so it can be captured."""
     env = make_env(task, 4, dr=True, backend="warp", dr_rows=ALL_DR_ROWS)
