@@ -58,6 +58,8 @@ def test_the_eval_env_runs_the_policys_pd():
     assert (-env.model.actuator_biasprm[:, 2]).tolist() == other["kd"]
     assert env.dr.nom["actuator_gainprm"][:, 0].tolist() == other["kp"]
     assert [m.actuator_gainprm[0, 0] for m in env.sim.models] == [other["kp"][0]] * 2
+    # the force feedforward's tau / kp offset is for that PD too
+    assert env.ff._kp.tolist() == other["kp"]
 
 
 def test_convergence_needs_the_length_above_950_and_a_stable_reward():

@@ -64,7 +64,12 @@ class Feedforward:
         if self.force_feedforward:
             if kp is None or not hasattr(generator, "force"):
                 raise ValueError("force_feedforward needs the PD's kp and a SLIP generator (control.feedforward = 'slip')")
-            self._kp = a.asarray(kp)
+            self.use_kp(kp)
+
+    def use_kp(self, kp):
+        """The PD stiffness (n_joints,) that turns the force feedforward into a target offset."""
+        if self.force_feedforward:
+            self._kp = self.gen.arr.asarray(kp)
 
     def foot_targets(self, targets):
         """(N, legs, 3) foot targets in the base frame."""

@@ -296,6 +296,7 @@ class LeggedRobot(VecEnv):
         """Run with other PD gains (a bundle's or a run's): the model, the randomizer's nominal
         values and every world, which is reset."""
         set_pd_gains(self.model, facts)
+        self.ff.use_kp(model_facts(self.model, self.cfg)["kp"])   # its tau / kp offset is for the PD that applies it
         for name in ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange"):
             self.dr.nom[name].copy_(self.sim.nominal(name))   # in place: a captured step reads these
         self.reset_idx(torch.arange(self.num_envs, device=self.device))
