@@ -51,3 +51,42 @@ def test_reference_check_exit_code_names_what_is_infeasible(capsys):
     # the box reference's long, soft push keeps the calf within its torque
     assert script("reference_check").main(["--task", "go2_box_jump"]) == 0
     assert capsys.readouterr().out.rstrip().endswith("feasible")
+
+
+def _soft_push(cfg):
+    cfg.slip.stiffness = [3000.0, 3500.0, 4000.0, 0.0, 3500.0, 3500.0]
+    cfg.slip.takeoff_extension = 0.01
+    return cfg
+
+
+def test_the_centroidal_mapping_keeps_the_com_on_the_slip_with_no_angular_momentum():
+    from legged_srl.eval.reference import play_open_loop
+
+    cfg = _soft_push(task_registry.get_cfgs("x02_jump")[0])
+    check = check_reference("x02_jump", cfg, centroidal=True)
+    stance = check.stance
+    assert np.abs(check.angmom[stance]).max() < 0.3   # N m s (level trunk: up to 5.8 in the push)
+    assert check.cop_inside() >= 0.95
+    assert (check.impulse_error() < 0.2).all()
+    assert check.flight_force() < 0.1
+    pitch = np.degrees(2 * np.arctan2(check.qpos[:, 5], check.qpos[:, 3]))
+    assert np.abs(pitch).max() > 5   # the trunk pitches against the legs' swing
+    steps, total, travel, _ = play_open_loop(cfg, check)
+    assert steps == total and 0.05 < travel < 0.3   # one forward jump landed, then 1 s standing
+    level = check_reference("x02_jump", cfg)
+    steps, total, _, _ = play_open_loop(cfg, level)
+    assert steps < total   # the level trunk topples
+
+
+def test_the_centroidal_mapping_is_for_bipeds():
+    cfg, _ = task_registry.get_cfgs("go2_jump")
+    with pytest.raises(ValueError, match="bipeds"):
+        check_reference("go2_jump", cfg, centroidal=True)
+
+
+def test_a_jump_in_place_has_no_horizontal_impulse_to_miss():
+    cfg = _soft_push(task_registry.get_cfgs("x02_jump")[0])
+    cfg.commands.jump_distance = (0.0, 0.0)
+    check = check_reference("x02_jump", cfg, centroidal=True)
+    assert abs(check.slip_impulse[0]) < 1e-9
+    assert (check.impulse_error() < 0.2).all() and not any("impulse" in f for f in check.failures())

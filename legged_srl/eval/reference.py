@@ -8,6 +8,12 @@ stance that wrench must act within the feet's support polygon (its centre of pre
 push's ground impulse must match the SLIP's (the jump the SLIP plans is the one the robot makes),
 and the joint torques (the wrench spread over the stance feet by least squares) must stay within
 the actuators' limits. In flight nothing can supply a wrench, so any is reported as infeasible.
+
+``centroidal=True`` (bipeds) judges another mapping of the same SLIP motion instead: the feet where
+the SLIP puts them in the world, soles level, and at every step the base's x, z and pitch solved
+(Newton) so that the whole-body CoM moves with the SLIP mass and the angular momentum about it stays
+0, the trunk pitching against the legs' swing. ``play_open_loop`` replays a checked motion on the
+robot (contacts on): its joint angles as PD targets plus the inverse dynamics' torques / kp.
 """
 from dataclasses import dataclass, field
 
@@ -34,6 +40,9 @@ class ReferenceCheck:
     slip_impulse: np.ndarray   # (2,) the SLIP's ground impulse over the push (x, z), N s
     robot_impulse: np.ndarray  # (2,) the robot's, same steps
     joint_names: list = field(default_factory=list)
+    qpos: np.ndarray = None    # (T, nq) the motion judged, one row per step above
+    tau: np.ndarray = None     # (T, nu) the joint torques it needs (actuator order)
+    slip_travel: float = 0.0   # the SLIP mass's forward travel over the motion (m)
 
     @property
     def stance(self):
@@ -43,8 +52,10 @@ class ReferenceCheck:
         return float((self.cop_margin[self.stance] >= 0).mean())
 
     def impulse_error(self):
-        """(x, z) |robot - SLIP| / |SLIP| of the push's ground impulse."""
-        return np.abs(self.robot_impulse - self.slip_impulse) / np.maximum(np.abs(self.slip_impulse), 1e-9)
+        """(x, z) |robot - SLIP| / |SLIP| of the push's ground impulse; an axis whose SLIP impulse is
+        under 2 % of the whole (x of a jump in place) is measured against that 2 %."""
+        floor = max(0.02 * float(np.linalg.norm(self.slip_impulse)), 1e-9)
+        return np.abs(self.robot_impulse - self.slip_impulse) / np.maximum(np.abs(self.slip_impulse), floor)
 
     def flight_force(self):
         """Largest force the flight needs (share of m g); the steps next to take-off and touch-down,
@@ -138,16 +149,78 @@ def _footprint(m, d, geom):
     return c[None, :2]
 
 
-def check_reference(task, cfg, cycles=1, max_steps=600):
-    """Follow ``task``'s feedforward exactly for ``cycles`` jumps (DR off); a ReferenceCheck."""
+class _CentroidalPose:
+    """The base (x, z, pitch) that puts the whole-body CoM at a target with zero angular momentum
+    about it, the feet at given world points with level soles (biped legs: planar IK of the ankle)."""
+
+    def __init__(self, m, d, ff, q0, qadr, dt):
+        self.m, self.d, self.ff, self.q0, self.qadr, self.dt = m, d, ff, q0, qadr, dt
+        self.prev = None
+
+    def pose(self, u, feet_w):
+        import math
+
+        from ..ik.planar import planar_ik
+
+        x, z, th = u
+        q = self.q0.copy()
+        q[0], q[2] = x, z
+        q[3:7] = [math.cos(th / 2), 0.0, math.sin(th / 2), 0.0]
+        c, s = math.cos(th), math.sin(th)
+        ik = self.ff.ik
+        for leg, (h, k, a) in enumerate(self.ff.index):
+            rel = feet_w[leg] + np.array([0.0, 0.0, ik.sole]) - q[0:3]   # the ankle axis over a level sole
+            bx, bz = c * rel[0] - s * rel[2], s * rel[0] + c * rel[2]    # in the pitched base frame
+            qh, qk = planar_ik(np.array(bx - ik.hip_pos[leg][0]), np.array(bz - ik.hip_pos[leg][2]),
+                               ik.l1, ik.l2, +1.0, ik.name, True)
+            q[self.qadr[h]], q[self.qadr[k]] = float(qh), float(qk)
+            q[self.qadr[a]] = -(float(qh) + float(qk)) - th
+        return q
+
+    def residual(self, u, feet_w, com_target):
+        import mujoco
+
+        m, d = self.m, self.d
+        q = self.pose(u, feet_w)
+        d.qpos[:] = q
+        d.qvel[:] = 0.0
+        if self.prev is not None:   # backward differences: the momentum of the step into this pose
+            mujoco.mj_differentiatePos(m, d.qvel, self.dt, self.prev, q)
+        mujoco.mj_forward(m, d)
+        mujoco.mj_subtreeVel(m, d)
+        return np.array([d.subtree_com[1][0] - com_target[0], d.subtree_com[1][2] - com_target[1],
+                         d.subtree_angmom[1][1]])
+
+    def solve(self, u, feet_w, com_target, iterations=6, eps=1e-5):
+        u = np.asarray(u, dtype=np.float64)
+        for _ in range(iterations):
+            r = self.residual(u, feet_w, com_target)
+            J = np.stack([(self.residual(u + e, feet_w, com_target) - r) / eps for e in np.eye(3) * eps], -1)
+            du = np.linalg.lstsq(J, -r, rcond=None)[0]
+            u = u + du
+            if np.abs(du).max() < 1e-8:
+                break
+        q = self.pose(u, feet_w)
+        self.prev = q
+        return u, q
+
+
+def check_reference(task, cfg, cycles=1, max_steps=600, centroidal=False):
+    """Follow ``task``'s feedforward exactly for ``cycles`` jumps (DR off); a ReferenceCheck.
+    ``centroidal``: the SLIP's motion mapped with the whole-body CoM on the SLIP mass and no angular
+    momentum (module docstring; bipeds)."""
     import mujoco
 
     from ..sim import default_qpos, load_model
     from ..sim.model import com_shift, foot_geoms, joint_qpos_adr
     from ..slip.feedforward import make_feedforward
 
+    if centroidal and cfg.ik.kind != "biped":
+        raise ValueError(f"the centroidal mapping is for bipeds (ik.kind 'biped'); {task} has {cfg.ik.kind!r}")
     m = load_model(cfg)
-    ff = make_feedforward(cfg, 1, backend="numpy", com_shift=com_shift(m, cfg), kp=m.actuator_gainprm[:, 0])
+    # centroidal: the feet where the SLIP's are (its own CoM mapping replaces com_shift)
+    ff = make_feedforward(cfg, 1, backend="numpy", com_shift=None if centroidal else com_shift(m, cfg),
+                          kp=m.actuator_gainprm[:, 0])
     gen = ff.gen
     d = mujoco.MjData(m)
     q0 = default_qpos(m, cfg)
@@ -163,6 +236,10 @@ def check_reference(task, cfg, cycles=1, max_steps=600):
 
     # the reference: the state and the qpos of every control step (base with the SLIP mass, level)
     states, qs, slip_pos = [], [], []
+    if centroidal:
+        solver = _CentroidalPose(m, mujoco.MjData(m), ff, q0, qadr, dt)
+        com0, p_m0 = d.subtree_com[1][[0, 2]].copy(), gen.targets().com_pos[0].copy()
+        u = np.array([q0[0], q0[2], 0.0])
     for _ in range(max_steps):
         if cfg.terrain.box_front_x is not None:
             gen.landing_height = landing_height(gen, cfg.terrain)
@@ -174,6 +251,9 @@ def check_reference(task, cfg, cycles=1, max_steps=600):
         q[0] += t.foot_pos[0, 0] - p_f0[0] + shift[0]
         q[2] += t.foot_pos[0, 1] - p_f0[1] + shift[2]
         q[qadr] = ff.joint_angles(foot_targets)[0]   # the reference's pose (a_ff without the force's torques)
+        if centroidal:   # the same feet in the world, the base solved for
+            feet_w = q[0:3][None] + foot_targets[0]
+            u, q = solver.solve(u, feet_w, com0 + t.com_pos[0] - p_m0)
         states.append(int(t.state[0]))
         qs.append(q)
         slip_pos.append(t.com_pos[0].copy())
@@ -183,11 +263,11 @@ def check_reference(task, cfg, cycles=1, max_steps=600):
     T = len(qs) - 2   # central differences: the inner steps
     qvel = np.zeros((T, m.nv))
     qacc = np.zeros((T, m.nv))
-    free = [0, 1, 2]   # level trunk: the rotational rows stay 0
-    for src, dst in ((free, free), (qadr, dadr)):
-        x = qs[:, src]
-        qvel[:, dst] = (x[2:] - x[:-2]) / (2 * dt)
-        qacc[:, dst] = (x[2:] - 2 * x[1:-1] + x[:-2]) / dt ** 2
+    back, ahead = np.zeros(m.nv), np.zeros(m.nv)
+    for k in range(T):
+        mujoco.mj_differentiatePos(m, back, dt, qs[k], qs[k + 1])
+        mujoco.mj_differentiatePos(m, ahead, dt, qs[k + 1], qs[k + 2])
+        qvel[k], qacc[k] = (back + ahead) / 2, (ahead - back) / dt
     slip_acc = (slip_pos[2:] - 2 * slip_pos[1:-1] + slip_pos[:-2]) / dt ** 2
 
     m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)   # the ground is what we solve for
@@ -195,7 +275,7 @@ def check_reference(task, cfg, cycles=1, max_steps=600):
     mass = float(m.body_subtreemass[0])
     state = states[1:-1]
     force, margin, angmom = np.zeros((T, 3)), np.zeros(T), np.zeros(T)
-    tau_ratio = np.zeros((T, m.nu))
+    tau_ratio, taus = np.zeros((T, m.nu)), np.zeros((T, m.nu))
     jac_p, jac_r = np.zeros((3, m.nv)), np.zeros((3, m.nv))
     for k in range(T):
         d.qpos[:], d.qvel[:], d.qacc[:] = qs[k + 1], qvel[k], qacc[k]
@@ -205,8 +285,9 @@ def check_reference(task, cfg, cycles=1, max_steps=600):
         f = d.qfrc_inverse.copy()
         base = d.qpos[0:3]
         force[k] = f[0:3]
-        torque = f[3:6]   # level trunk: the body frame is the world's
+        torque = d.xmat[1].reshape(3, 3) @ f[3:6]   # the free joint's moment is in the base frame
         if state[k] == FLIGHT:
+            taus[k] = f[dadr]
             tau_ratio[k] = np.abs(f[dadr]) / limit
             margin[k] = np.nan
             continue
@@ -229,10 +310,49 @@ def check_reference(task, cfg, cycles=1, max_steps=600):
                 cols.append(jac_r.copy())
         J = np.concatenate(cols)                     # (3 or 6 per foot, nv)
         lam = np.linalg.lstsq(J[:, :6].T, f[:6], rcond=None)[0]
-        tau = f[dadr] - (J.T @ lam)[dadr]
-        tau_ratio[k] = np.abs(tau) / limit
+        taus[k] = f[dadr] - (J.T @ lam)[dadr]
+        tau_ratio[k] = np.abs(taus[k]) / limit
     push = state == ACCEL
     robot_impulse = force[push][:, [0, 2]].sum(0) * dt
     slip_impulse = (float(cfg.slip.mass) * (slip_acc[push] + np.array([0.0, 9.81]))).sum(0) * dt
     return ReferenceCheck(task, mass, state, force, margin, tau_ratio, np.abs(qvel[:, dadr]), angmom,
-                          slip_impulse, robot_impulse, list(cfg.asset.joint_names))
+                          slip_impulse, robot_impulse, list(cfg.asset.joint_names), qs[1:-1], taus,
+                          float(slip_pos[-1, 0] - slip_pos[0, 0]))
+
+
+def play_open_loop(cfg, check, hold_s=1.0):
+    """Replay ``check``'s motion on the robot (plain MuJoCo, contacts on, DR off): PD targets its joint
+    angles plus the torques it needs / kp, then its last pose held ``hold_s``. Returns (steps
+    survived, total steps, forward travel of the CoM (m), largest |pitch| (deg)); it falls at the
+    first |pitch| or |roll| over the termination limits."""
+    import mujoco
+
+    from ..math import quat_to_rpy
+    from ..sim import load_model
+    from ..sim.model import joint_qpos_adr
+
+    m = load_model(cfg)
+    d = mujoco.MjData(m)
+    qadr, _ = joint_qpos_adr(m)
+    kp = m.actuator_gainprm[:, 0]
+    dt = float(cfg.control.control_dt)
+    decimation = int(round(dt / m.opt.timestep))
+    targets = check.qpos[:, qadr] + check.tau / kp
+    hold = int(round(hold_s / dt))
+    targets = np.concatenate([targets, np.repeat(targets[-1:], hold, 0)])
+    d.qpos[:] = check.qpos[0]
+    mujoco.mj_forward(m, d)
+    for _ in range(int(round(0.4 / m.opt.timestep))):   # settle on the ground at the first pose
+        d.ctrl[:] = targets[0]
+        mujoco.mj_step(m, d)
+    x0, worst = float(d.subtree_com[1][0]), 0.0
+    lim_p, lim_r = np.radians(cfg.termination.max_pitch_deg), np.radians(cfg.termination.max_roll_deg)
+    for k, target in enumerate(targets):
+        d.ctrl[:] = target
+        for _ in range(decimation):
+            mujoco.mj_step(m, d)
+        roll, pitch, _ = quat_to_rpy(d.qpos[3:7][None])
+        worst = max(worst, float(np.degrees(abs(pitch[0]))))
+        if abs(pitch[0]) > lim_p or abs(roll[0]) > lim_r:
+            return k + 1, len(targets), float(d.subtree_com[1][0]) - x0, worst
+    return len(targets), len(targets), float(d.subtree_com[1][0]) - x0, worst
