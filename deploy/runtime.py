@@ -107,7 +107,8 @@ class SrlRuntime:
         ik, nominal, index = legs(m["ik"], m["joint_names"], self.default)
         self.use_ff = m["feedforward"] != "none"
         return Feedforward(gen, ik, nominal, index, self.default, m["slip_com_shift"], kp=self.kp,
-                           force_feedforward=m["force_feedforward"], stance_attitude_gain=m["stance_attitude_gain"])
+                           force_feedforward=m["force_feedforward"], stance_attitude_gain=m["stance_attitude_gain"],
+                           centroidal_map=m.get("slip_centroidal_map"))   # absent in bundles before it: level trunk
 
     def reset(self, robot_ids=None, com_x=0.0):
         """Start a jump sequence: the SLIP at rest with the CoM at com_x; leave damping mode."""

@@ -126,14 +126,12 @@ def feedforward_ms(env_cfg, num_envs, device, seconds):
     import torch
 
     from legged_srl.sim import load_model
-    from legged_srl.sim.model import com_shift
-    from legged_srl.slip.feedforward import make_feedforward
+    from legged_srl.sim.model import model_feedforward
 
     model = load_model(env_cfg)
     out = {}
     for backend in ("torch", "numpy"):
-        ff = make_feedforward(env_cfg, num_envs, backend=backend, device=device if backend == "torch" else None,
-                              com_shift=com_shift(model, env_cfg), kp=model.actuator_gainprm[:, 0])
+        ff = model_feedforward(env_cfg, model, num_envs, backend=backend, device=device if backend == "torch" else None)
         with torch.inference_mode():
             out[backend] = 1e3 / calls_per_s(lambda: ff.step(env_cfg.control.control_dt), seconds, device)
     return out

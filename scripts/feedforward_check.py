@@ -27,13 +27,12 @@ def main(argv=None):
 
     from legged_srl.math import quat_to_rpy
     from legged_srl.sim import default_qpos, load_model
-    from legged_srl.sim.model import com_shift, joint_qpos_adr
-    from legged_srl.slip.feedforward import make_feedforward
+    from legged_srl.sim.model import joint_qpos_adr, model_feedforward
     from legged_srl.slip.fsm import ACCEL
 
     try:
         m = load_model(cfg)
-        ff = make_feedforward(cfg, 1, backend="numpy", com_shift=com_shift(m, cfg), kp=m.actuator_gainprm[:, 0])
+        ff = model_feedforward(cfg, m, 1, backend="numpy")
     except ValueError as e:   # a --cfg the model or the SLIP cannot run (e.g. a command past its reach)
         parser.error(str(e))
     d = mujoco.MjData(m)

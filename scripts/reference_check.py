@@ -13,10 +13,9 @@ external force needed in flight (legged_srl/eval/reference.py). Then the motion 
 robot open loop (contacts on: joint targets plus the torques it needs / kp, the last pose held 1 s):
 how far it travels and whether it stays up.
 
-    python scripts/reference_check.py --task x02_jump --centroidal
-
-judges the same SLIP motion mapped the other way (bipeds): the whole-body CoM on the SLIP mass, the
-angular momentum about it held at 0 by the trunk's pitch, the feet fixed in the world.
+A biped task with ``slip.centroidal`` (the X02's) is judged as its feedforward maps the SLIP: the
+whole-body CoM on the SLIP mass, the angular momentum about it held at 0 by the trunk's pitch, the
+feet fixed in the world (``--cfg slip.centroidal=false``: the trunk level).
 """
 import sys
 
@@ -28,8 +27,6 @@ def main(argv=None):
     parser = ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--task", default="x02_jump", help=f"one of {', '.join(task_registry.names())}")
     parser.add_argument("--cycles", type=positive(int), default=1, help="jumps to follow")
-    parser.add_argument("--centroidal", action="store_true",
-                        help="map the SLIP motion with the whole-body CoM on its mass and no angular momentum (bipeds)")
     add_cfg_arg(parser)
     args = parser.parse_args(argv)
     cfg, train_cfg = task_registry.get_cfgs(args.task, parser)
@@ -37,10 +34,10 @@ def main(argv=None):
     from legged_srl.eval.reference import check_reference, play_open_loop
 
     try:
-        check = check_reference(args.task, cfg, cycles=args.cycles, centroidal=args.centroidal)
+        check = check_reference(args.task, cfg, cycles=args.cycles)
     except ValueError as e:
         parser.error(str(e))
-    how = "CoM on the SLIP mass, no angular momentum" if args.centroidal else "trunk level"
+    how = "CoM on the SLIP mass, no angular momentum" if cfg.slip.centroidal else "trunk level"
     print(f"{args.task}: the reference followed exactly ({how}), inverse dynamics at {cfg.control.control_dt} s, "
           f"mass {check.mass:.1f} kg")
     print(check.table())

@@ -42,9 +42,14 @@ def test_reference_check_exit_code_names_what_is_infeasible(capsys):
     rc = script("reference_check").main(["--task", "x02_jump"])
     out = capsys.readouterr().out
     assert "| state |" in out and "push (state 1) ground impulse" in out
-    # the X02's reference as mapped today: the push drives backward and the CoP leaves the sole
-    assert rc == 1
-    assert "infeasible: push impulse x" in out and "infeasible: centre of pressure" in out
+    # the X02's, mapped centroidally: only the hip's torque at the take-off step is over its limit
+    assert rc == 1 and "CoM on the SLIP mass, no angular momentum" in out and "stays up" in out
+    assert "infeasible: joint left_hip_pitch" in out
+    assert "infeasible: push impulse" not in out and "infeasible: centre of pressure" not in out
+    # with the trunk level the push drives backward and the CoP leaves the sole
+    assert script("reference_check").main(["--task", "x02_jump", "--cfg", "slip.centroidal=false"]) == 1
+    out = capsys.readouterr().out
+    assert "trunk level" in out and "infeasible: push impulse x" in out and "infeasible: centre of pressure" in out
     # the Go2's, with its CoM following the SLIP: feasible
     assert script("reference_check").main(["--task", "go2_jump"]) == 0
     assert capsys.readouterr().out.rstrip().endswith("feasible")
@@ -53,16 +58,10 @@ def test_reference_check_exit_code_names_what_is_infeasible(capsys):
     assert capsys.readouterr().out.rstrip().endswith("feasible")
 
 
-def _soft_push(cfg):
-    cfg.slip.stiffness = [3000.0, 3500.0, 4000.0, 0.0, 3500.0, 3500.0]
-    cfg.slip.takeoff_extension = 0.01
-    return cfg
-
-
 def test_the_centroidal_mapping_keeps_the_com_on_the_slip_with_no_angular_momentum():
     from legged_srl.eval.reference import play_open_loop
 
-    cfg = _soft_push(task_registry.get_cfgs("x02_jump")[0])
+    cfg, _ = task_registry.get_cfgs("x02_jump")
     check = check_reference("x02_jump", cfg, centroidal=True)
     stance = check.stance
     assert np.abs(check.angmom[stance]).max() < 0.3   # N m s (level trunk: up to 5.8 in the push)
@@ -73,7 +72,7 @@ def test_the_centroidal_mapping_keeps_the_com_on_the_slip_with_no_angular_moment
     assert np.abs(pitch).max() > 5   # the trunk pitches against the legs' swing
     steps, total, travel, _ = play_open_loop(cfg, check)
     assert steps == total and 0.05 < travel < 0.3   # one forward jump landed, then 1 s standing
-    level = check_reference("x02_jump", cfg)
+    level = check_reference("x02_jump", cfg, centroidal=False)
     steps, total, _, _ = play_open_loop(cfg, level)
     assert steps < total   # the level trunk topples
 
@@ -85,7 +84,7 @@ def test_the_centroidal_mapping_is_for_bipeds():
 
 
 def test_a_jump_in_place_has_no_horizontal_impulse_to_miss():
-    cfg = _soft_push(task_registry.get_cfgs("x02_jump")[0])
+    cfg, _ = task_registry.get_cfgs("x02_jump")
     cfg.commands.jump_distance = (0.0, 0.0)
     check = check_reference("x02_jump", cfg, centroidal=True)
     assert abs(check.slip_impulse[0]) < 1e-9

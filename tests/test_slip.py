@@ -510,6 +510,56 @@ def test_the_slip_controller_alone_jumps_the_go2(tmp_path, capsys):
     assert 0.18 < s["jump_distance_achieved"] < 0.32, s   # for the 0.3 m command
 
 
+def test_the_slip_controller_alone_jumps_the_x02(tmp_path, capsys):
+    """No policy, DR off, plain MuJoCo at 1 kHz: the X02's feedforward with the centroidal plan (the
+    trunk pitching so the CoM follows the SLIP mass with no angular momentum) lands forward jumps."""
+    import json
+
+    from legged_srl.envs import task_registry
+
+    cfg, _ = task_registry.get_cfgs("x02_jump")
+    assert cfg.slip.centroidal and cfg.control.force_feedforward > 0
+    out = tmp_path / "slip_only.json"
+    assert script("sim2sim").main(["--task", "x02_jump", "--slip_only", "--episodes", "2", "--no_domain_rand",
+                                   "--json", str(out)]) == 0
+    s = json.load(open(out))["summary"]
+    assert s["success"] == 1.0 and s["survival"] == 1.0 and s["jumps"] >= 4.5, s
+    assert 0.15 < s["jump_distance_achieved"] < 0.25, s   # for the 0.2 m command
+
+
+def test_the_centroidal_plan_pitches_the_trunk_over_level_soles():
+    """The X02's feedforward: pitch and base offset from the fitted map, the feet seen from the planned
+    base, the ankles keeping the soles level in the world; torch (env) and numpy (runtime) agree."""
+    from legged_srl.envs import task_registry
+    from legged_srl.sim.centroidal import fit_centroidal_map
+    from legged_srl.slip.feedforward import Feedforward
+    from legged_srl.slip.fsm import SlipTargets
+
+    cfg, _ = task_registry.get_cfgs("x02_jump")
+    C = fit_centroidal_map(cfg)
+    assert C[1, 0] < -1.0 and C[2, 0] < -0.5   # leaning forward or squatting pitches the trunk nose-up
+    dev = np.array([[0.0, 0.0], [0.05, -0.05], [-0.03, -0.1]])
+    r0 = np.array([0.0, cfg.slip.stand_height])
+    out = []
+    for backend in ("numpy", "torch"):
+        ff = make_feedforward(cfg, 3, backend=backend, kp=np.full(10, 400.0), centroidal_map=C)
+        a = ff.gen.arr
+        state = np.array([0, 1, 0]) if backend == "numpy" else torch.tensor([0, 1, 0])
+        t = SlipTargets(a.asarray(r0 + dev), a.asarray(np.zeros((3, 2))), a.asarray(np.zeros((3, 2))), state,
+                        a.asarray(r0))
+        pitch = np.asarray(ff.planned_pitch(t), dtype=np.float64)
+        np.testing.assert_allclose(pitch, C[0, 0] + dev @ C[1:, 0], rtol=1e-5, atol=1e-6)
+        q = np.asarray(ff.joint_angles(ff.foot_targets(t), ff.planned_pitch(t)), dtype=np.float64)
+        for h, k, an in ff.index:
+            np.testing.assert_allclose(q[:, h] + q[:, k] + q[:, an] + pitch, 0.0, atol=1e-5)   # soles level
+        out.append((q, np.asarray(ff.joint_targets(t), dtype=np.float64)))
+    np.testing.assert_allclose(out[0][0], out[1][0], atol=1e-5)   # the pitched legs
+    np.testing.assert_allclose(out[0][1], out[1][1], atol=2e-4)   # + the force offsets (float32 differences)
+    go2 = make_feedforward(task_registry.get_cfgs("go2_jump")[0], 1, backend="numpy", kp=np.full(12, 40.0))
+    with pytest.raises(ValueError, match="bipeds"):
+        Feedforward(go2.gen, go2.ik, go2.nominal, go2.index, go2.default, centroidal_map=C)
+
+
 def test_flight_swing_comes_to_rest_at_the_apex(robot_cfg):
     """The leg swings from its take-off offset to the landing offset and stops there at the apex with
     zero relative speed (smoothstep), so the swing kicks the whole-body CoM at no flight step."""

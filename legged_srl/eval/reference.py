@@ -9,18 +9,17 @@ push's ground impulse must match the SLIP's (the jump the SLIP plans is the one 
 and the joint torques (the wrench spread over the stance feet by least squares) must stay within
 the actuators' limits. In flight nothing can supply a wrench, so any is reported as infeasible.
 
-``centroidal=True`` (bipeds) judges another mapping of the same SLIP motion instead: the feet where
-the SLIP puts them in the world, soles level, and at every step the base's x, z and pitch solved
-(Newton) so that the whole-body CoM moves with the SLIP mass and the angular momentum about it stays
-0, the trunk pitching against the legs' swing. ``play_open_loop`` replays a checked motion on the
-robot (contacts on): its joint angles as PD targets plus the inverse dynamics' torques / kp.
+With ``slip.centroidal`` (the X02's; ``centroidal=`` overrides) the motion is the centroidal mapping
+instead (``sim/centroidal.py``): the feet held in the world, soles level, the base's x, z and pitch
+solved so that the whole-body CoM moves with the SLIP mass with no angular momentum about it: what the
+feedforward's fitted plan approximates. ``play_open_loop`` replays a checked motion on the robot
+(contacts on): its joint angles as PD targets plus the inverse dynamics' torques / kp.
 """
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..slip.fsm import ACCEL, FLIGHT, INIT, STATES
-from ..slip.terrain import landing_height
+from ..slip.fsm import ACCEL, FLIGHT, STATES
 
 COP_INSIDE_MIN = 0.95        # share of stance steps with the centre of pressure in the support polygon
 PUSH_IMPULSE_TOL = 0.20      # push impulse (x and z each) within this share of the SLIP's
@@ -43,6 +42,7 @@ class ReferenceCheck:
     qpos: np.ndarray = None    # (T, nq) the motion judged, one row per step above
     tau: np.ndarray = None     # (T, nu) the joint torques it needs (actuator order)
     slip_travel: float = 0.0   # the SLIP mass's forward travel over the motion (m)
+    centroidal_map: np.ndarray = None   # (3, 3) the centroidal plan fitted to the motion (None: level)
 
     @property
     def stance(self):
@@ -149,117 +149,29 @@ def _footprint(m, d, geom):
     return c[None, :2]
 
 
-class _CentroidalPose:
-    """The base (x, z, pitch) that puts the whole-body CoM at a target with zero angular momentum
-    about it, the feet at given world points with level soles (biped legs: planar IK of the ankle)."""
-
-    def __init__(self, m, d, ff, q0, qadr, dt):
-        self.m, self.d, self.ff, self.q0, self.qadr, self.dt = m, d, ff, q0, qadr, dt
-        self.prev = None
-
-    def pose(self, u, feet_w):
-        import math
-
-        from ..ik.planar import planar_ik
-
-        x, z, th = u
-        q = self.q0.copy()
-        q[0], q[2] = x, z
-        q[3:7] = [math.cos(th / 2), 0.0, math.sin(th / 2), 0.0]
-        c, s = math.cos(th), math.sin(th)
-        ik = self.ff.ik
-        for leg, (h, k, a) in enumerate(self.ff.index):
-            rel = feet_w[leg] + np.array([0.0, 0.0, ik.sole]) - q[0:3]   # the ankle axis over a level sole
-            bx, bz = c * rel[0] - s * rel[2], s * rel[0] + c * rel[2]    # in the pitched base frame
-            qh, qk = planar_ik(np.array(bx - ik.hip_pos[leg][0]), np.array(bz - ik.hip_pos[leg][2]),
-                               ik.l1, ik.l2, +1.0, ik.name, True)
-            q[self.qadr[h]], q[self.qadr[k]] = float(qh), float(qk)
-            q[self.qadr[a]] = -(float(qh) + float(qk)) - th
-        return q
-
-    def residual(self, u, feet_w, com_target):
-        import mujoco
-
-        m, d = self.m, self.d
-        q = self.pose(u, feet_w)
-        d.qpos[:] = q
-        d.qvel[:] = 0.0
-        if self.prev is not None:   # backward differences: the momentum of the step into this pose
-            mujoco.mj_differentiatePos(m, d.qvel, self.dt, self.prev, q)
-        mujoco.mj_forward(m, d)
-        mujoco.mj_subtreeVel(m, d)
-        return np.array([d.subtree_com[1][0] - com_target[0], d.subtree_com[1][2] - com_target[1],
-                         d.subtree_angmom[1][1]])
-
-    def solve(self, u, feet_w, com_target, iterations=6, eps=1e-5):
-        u = np.asarray(u, dtype=np.float64)
-        for _ in range(iterations):
-            r = self.residual(u, feet_w, com_target)
-            J = np.stack([(self.residual(u + e, feet_w, com_target) - r) / eps for e in np.eye(3) * eps], -1)
-            du = np.linalg.lstsq(J, -r, rcond=None)[0]
-            u = u + du
-            if np.abs(du).max() < 1e-8:
-                break
-        q = self.pose(u, feet_w)
-        self.prev = q
-        return u, q
-
-
-def check_reference(task, cfg, cycles=1, max_steps=600, centroidal=False):
+def check_reference(task, cfg, cycles=1, max_steps=600, centroidal=None):
     """Follow ``task``'s feedforward exactly for ``cycles`` jumps (DR off); a ReferenceCheck.
-    ``centroidal``: the SLIP's motion mapped with the whole-body CoM on the SLIP mass and no angular
-    momentum (module docstring; bipeds)."""
+    ``centroidal`` (default: ``slip.centroidal``): the SLIP's motion mapped with the whole-body CoM on
+    the SLIP mass and no angular momentum (module docstring; bipeds), the feedforward of
+    ``slip.centroidal`` solved exactly."""
     import mujoco
 
-    from ..sim import default_qpos, load_model
-    from ..sim.model import com_shift, foot_geoms, joint_qpos_adr
-    from ..slip.feedforward import make_feedforward
+    from ..sim import load_model
+    from ..sim.centroidal import reference_motion
+    from ..sim.model import foot_geoms, joint_qpos_adr
 
+    centroidal = bool(cfg.slip.centroidal) if centroidal is None else centroidal
     if centroidal and cfg.ik.kind != "biped":
         raise ValueError(f"the centroidal mapping is for bipeds (ik.kind 'biped'); {task} has {cfg.ik.kind!r}")
     m = load_model(cfg)
-    # centroidal: the feet where the SLIP's are (its own CoM mapping replaces com_shift)
-    ff = make_feedforward(cfg, 1, backend="numpy", com_shift=None if centroidal else com_shift(m, cfg),
-                          kp=m.actuator_gainprm[:, 0])
-    gen = ff.gen
+    motion = reference_motion(cfg, m, cycles, max_steps, centroidal)
+    qs, states, slip_pos = motion.qpos, motion.state, motion.slip_pos
     d = mujoco.MjData(m)
-    q0 = default_qpos(m, cfg)
-    d.qpos[:] = q0
-    mujoco.mj_forward(m, d)
-    gen.reset(None, foot_x=np.array([d.subtree_com[0][0]]), ground_height=0.0)
-    p_f0 = gen.targets().foot_pos[0].copy()
-    qadr, dadr = joint_qpos_adr(m)
+    _, dadr = joint_qpos_adr(m)
     sites = [m.site(s).id for s in cfg.asset.foot_sites]
     feet = foot_geoms(m, cfg.asset.foot_sites)
     point_feet = all(m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE for g in feet)
     dt = float(cfg.control.control_dt)
-
-    # the reference: the state and the qpos of every control step (base with the SLIP mass, level)
-    states, qs, slip_pos = [], [], []
-    if centroidal:
-        solver = _CentroidalPose(m, mujoco.MjData(m), ff, q0, qadr, dt)
-        com0, p_m0 = d.subtree_com[1][[0, 2]].copy(), gen.targets().com_pos[0].copy()
-        u = np.array([q0[0], q0[2], 0.0])
-    for _ in range(max_steps):
-        if cfg.terrain.box_front_x is not None:
-            gen.landing_height = landing_height(gen, cfg.terrain)
-        t = ff.gen.step(dt)
-        foot_targets = ff.foot_targets(t)
-        # the base where the feet are at their targets and the SLIP's foot is (in stance: stays)
-        shift = (ff.nominal - foot_targets[0])[0]   # every leg moves alike
-        q = q0.copy()
-        q[0] += t.foot_pos[0, 0] - p_f0[0] + shift[0]
-        q[2] += t.foot_pos[0, 1] - p_f0[1] + shift[2]
-        q[qadr] = ff.joint_angles(foot_targets)[0]   # the reference's pose (a_ff without the force's torques)
-        if centroidal:   # the same feet in the world, the base solved for
-            feet_w = q[0:3][None] + foot_targets[0]
-            u, q = solver.solve(u, feet_w, com0 + t.com_pos[0] - p_m0)
-        states.append(int(t.state[0]))
-        qs.append(q)
-        slip_pos.append(t.com_pos[0].copy())
-        if int(gen.jumps[0]) >= cycles and int(t.state[0]) == INIT:
-            break
-    qs, slip_pos, states = np.array(qs), np.array(slip_pos), np.array(states)
     T = len(qs) - 2   # central differences: the inner steps
     qvel = np.zeros((T, m.nv))
     qacc = np.zeros((T, m.nv))
@@ -317,7 +229,8 @@ def check_reference(task, cfg, cycles=1, max_steps=600, centroidal=False):
     slip_impulse = (float(cfg.slip.mass) * (slip_acc[push] + np.array([0.0, 9.81]))).sum(0) * dt
     return ReferenceCheck(task, mass, state, force, margin, tau_ratio, np.abs(qvel[:, dadr]), angmom,
                           slip_impulse, robot_impulse, list(cfg.asset.joint_names), qs[1:-1], taus,
-                          float(slip_pos[-1, 0] - slip_pos[0, 0]))
+                          float(slip_pos[-1, 0] - slip_pos[0, 0]),
+                          motion.centroidal_map())
 
 
 def play_open_loop(cfg, check, hold_s=1.0):

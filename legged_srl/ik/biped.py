@@ -25,14 +25,20 @@ class BipedIK:
     def _hip(self, like):
         return Arrays.like(like).asarray(self.hip_pos)
 
-    def solve(self, foot, clamp=False):
-        """foot: (..., n_legs, 3) foot-site targets in the base frame -> (..., n_legs, 3) [hip, knee, ankle]."""
+    def solve(self, foot, clamp=False, pitch=None):
+        """foot: (..., n_legs, 3) foot-site targets in the base frame -> (..., n_legs, 3) [hip, knee, ankle].
+        pitch: (...,) the trunk's pitch (rad): the sole level in the world instead of parallel to the trunk."""
         xp = namespace(foot)
         if foot.shape[-2:] != (len(self.hip_pos), 3):
             raise ValueError(f"{self.name}: foot targets must have shape (..., {len(self.hip_pos)}, 3), got {tuple(foot.shape)}")
         rel = foot - self._hip(foot)
-        hip, knee = planar_ik(rel[..., 0], rel[..., 2] + self.sole, self.l1, self.l2, +1.0, self.name, clamp)
-        return xp.stack([hip, knee, -(hip + knee)], -1)
+        if pitch is None:
+            hip, knee = planar_ik(rel[..., 0], rel[..., 2] + self.sole, self.l1, self.l2, +1.0, self.name, clamp)
+            return xp.stack([hip, knee, -(hip + knee)], -1)
+        th = pitch[..., None]   # the ankle axis sits the sole offset above the site along the world's vertical
+        hip, knee = planar_ik(rel[..., 0] - self.sole * xp.sin(th), rel[..., 2] + self.sole * xp.cos(th),
+                              self.l1, self.l2, +1.0, self.name, clamp)
+        return xp.stack([hip, knee, -(hip + knee) - th], -1)
 
     def forward(self, q):
         """q: (..., n_legs, 3) [hip, knee, ankle] -> foot-site positions (..., n_legs, 3) in the base frame."""

@@ -58,6 +58,7 @@ def bundle_facts(env, task):
             "lean": gen.calib_lean.tolist(), "distance": gen.calib_distance.tolist(),
             "cycle_time": gen.calib_cycle_time.tolist()},
         "slip_com_shift": None if env.ff.com_shift is None else env.ff.com_shift.tolist(),
+        "slip_centroidal_map": None if env.ff.centroidal_map is None else env.ff.centroidal_map.tolist(),
         "ik": class_to_dict(cfg.ik),
         "max_pitch_deg": float(cfg.termination.max_pitch_deg),
         "max_roll_deg": float(cfg.termination.max_roll_deg),

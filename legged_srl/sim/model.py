@@ -86,6 +86,17 @@ def com_shift(model, cfg, span=(0.08, 0.1)):
     return np.linalg.lstsq(grid, com[1:] - com[0], rcond=None)[0].T
 
 
+def model_feedforward(cfg, model, num_envs, backend="torch", device=None, seed=0, kp=None):
+    """``make_feedforward`` with what it takes from the MjModel: its com_shift and, for a SLIP
+    feedforward with ``slip.centroidal``, its fitted centroidal map (the env, the checks, the benchmark)."""
+    from ..slip.feedforward import make_feedforward
+    from .centroidal import fit_centroidal_map
+
+    cmap = fit_centroidal_map(cfg, model) if cfg.slip.centroidal and cfg.control.feedforward == "slip" else None
+    return make_feedforward(cfg, num_envs, backend=backend, device=device, seed=seed, com_shift=com_shift(model, cfg),
+                            kp=model.actuator_gainprm[:, 0] if kp is None else kp, centroidal_map=cmap)
+
+
 def set_pd_gains(model, facts):
     """Write kp, kd and torque limits (``model_facts`` layout, matched by joint name) into the
     position actuators: a policy runs with the PD it was trained with, whatever the MJCF says now."""

@@ -18,6 +18,14 @@ with its share f of the SLIP's ground force (paper eq. (1)), times ``force_feedf
 into the target as tau / kp (the robot's own PD applies it); not in the landing (state 3), where
 the SLIP's cushion, timed by its own touch-down, bounces a robot that landed at another moment.
 
+A biped's legs are heavy: with the trunk level its push drives backward and the CoP leaves the soles
+(``scripts/reference_check.py``). Where a ``centroidal_map`` C is given (``slip.centroidal``, fitted on
+the model by ``sim/centroidal.py: fit_centroidal_map``), the trunk is planned to pitch and the base to
+shift with the deviation, [pitch, dx, dz] = [1, dev] C, as the mapping that keeps the whole-body CoM on
+the SLIP mass with no angular momentum about it does; the foot targets are those feet seen from the
+pitched, shifted base and the ankles keep the soles level. The force feedforward's offsets (from the
+level legs) then all go to the ankle, as their sum: the planned pitch, not the hip, holds the trunk.
+
 The SLIP is planar and knows no attitude. In stance the legs on the low side lengthen by
 ``stance_attitude_gain`` (roll, pitch: m per rad of the trunk's measured tilt, ``attitude`` set by the
 env and the runtime): left against right legs for roll, front against rear for pitch (a biped has no
@@ -33,13 +41,14 @@ FORCE_STATES = (INIT, CONTACT, ACCEL, RECOVERY)   # the SLIP states whose ground
 
 class Feedforward:
     def __init__(self, generator, ik, nominal_feet, ik_joint_index, default_joint_pos, com_shift=None,
-                 kp=None, force_feedforward=0.0, stance_attitude_gain=(0.0, 0.0)):
+                 kp=None, force_feedforward=0.0, stance_attitude_gain=(0.0, 0.0), centroidal_map=None):
         """generator: SlipFSM or CosineOscillator; ik: BipedIK/QuadrupedIK; nominal_feet: (legs, 3) default
         foot sites in the base frame; ik_joint_index: (legs, 3) actuator index of each IK output;
         default_joint_pos: (n_joints,) default angles in actuator order; com_shift: (2, 2) A or None
         (the base follows the SLIP mass); kp: (n_joints,) PD stiffness, for force_feedforward (the
         share of the SLIP's ground force the stance legs are driven with; 0: position targets only);
-        stance_attitude_gain: (roll, pitch) m of leg length per rad of tilt in stance (0: none)."""
+        stance_attitude_gain: (roll, pitch) m of leg length per rad of tilt in stance (0: none);
+        centroidal_map: (3, 3) C or None, [pitch, base dx, base dz] = [1, dev_x, dev_z] C (bipeds)."""
         self.gen = generator
         self.ik = ik
         a = generator.arr
@@ -61,6 +70,11 @@ class Feedforward:
         self._side = a.asarray(np.sign(feet[:, 1]))
         self._front = a.asarray(np.sign(feet[:, 0]) * (len(feet) > 2))
         self.attitude = None   # (N, 2) the trunk's measured roll and pitch (rad), set by the env and the runtime
+        self.centroidal_map = None if centroidal_map is None else np.asarray(centroidal_map, dtype=np.float64).reshape(3, 3)
+        if self.centroidal_map is not None and not hasattr(ik, "sole"):
+            raise ValueError("slip.centroidal plans the trunk's pitch over level soles: bipeds only (ik.kind 'biped')")
+        self._cmap = None if centroidal_map is None else a.asarray(self.centroidal_map)
+        self._ankle_only = a.asarray([0.0, 0.0, 1.0])   # [hip, knee, ankle] of a biped IK leg
         if self.force_feedforward:
             if kp is None or not hasattr(generator, "force"):
                 raise ValueError("force_feedforward needs the PD's kp and a SLIP generator (control.feedforward = 'slip')")
@@ -71,10 +85,31 @@ class Feedforward:
         if self.force_feedforward:
             self._kp = self.gen.arr.asarray(kp)
 
+    def planned_pitch(self, targets):
+        """(N,) the trunk's planned pitch (rad; 0 without a centroidal map)."""
+        return self._plan(targets)[:, 0]
+
+    def _plan(self, targets):
+        """(N, 3) [pitch, base dx, base dz] of the centroidal map (zeros without one)."""
+        dev = (targets.com_pos - targets.foot_pos) - targets.stand_offset
+        xp = namespace(dev)
+        if self._cmap is None:
+            return xp.stack([0 * dev[:, 0]] * 3, -1)
+        return self._cmap[0][None] + dev @ self._cmap[1:]
+
+    def _level_feet(self, targets):
+        dev = (targets.com_pos - targets.foot_pos) - targets.stand_offset  # (N, 2) the SLIP leg's deviation
+        return self.legs_at(dev if self._leg_map is None else dev @ self._leg_map)
+
     def foot_targets(self, targets):
         """(N, legs, 3) foot targets in the base frame."""
-        dev = (targets.com_pos - targets.foot_pos) - targets.stand_offset  # (N, 2) the SLIP leg's deviation
-        feet = self.legs_at(dev if self._leg_map is None else dev @ self._leg_map)
+        feet = self._level_feet(targets)
+        if self._cmap is not None:   # the same feet seen from the planned (pitched, shifted) base
+            xp = namespace(feet)
+            plan = self._plan(targets)
+            c, s = xp.cos(plan[:, 0])[:, None], xp.sin(plan[:, 0])[:, None]
+            rx, rz = feet[..., 0] - plan[:, 1:2], feet[..., 2] - plan[:, 2:3]
+            feet = xp.stack([c * rx - s * rz, feet[..., 1], s * rx + c * rz], -1)
         if self.attitude is None or not any(self.attitude_gain):
             return feet
         xp = namespace(feet)
@@ -93,17 +128,23 @@ class Feedforward:
     def joint_targets(self, targets):
         """(N, n_joints) a_ff in actuator order."""
         feet = self.foot_targets(targets)
-        out = self.joint_angles(feet)
+        out = self.joint_angles(feet, None if self._cmap is None else self.planned_pitch(targets))
         if self.force_feedforward:
-            q_ik = out[:, self._flat].reshape(feet.shape)
+            level = self._cmap is not None
+            q_ik = (self.joint_angles(self._level_feet(targets)) if level else out)[:, self._flat].reshape(feet.shape)
             tau = self.leg_torques(targets, q_ik).reshape(feet.shape[0], -1)
-            out[:, self._flat] = out[:, self._flat] + self.force_feedforward * tau / self._kp[self._flat]
+            offset = self.force_feedforward * tau / self._kp[self._flat]
+            if level:   # the planned pitch holds the trunk: each leg's offsets go to its ankle
+                legs = offset.reshape(feet.shape)
+                offset = (0 * legs + legs.sum(-1, keepdims=True) * self._ankle_only).reshape(offset.shape)
+            out[:, self._flat] = out[:, self._flat] + offset
         return out
 
-    def joint_angles(self, feet):
-        """(N, n_joints) joint angles for (N, legs, 3) foot targets; the IK's joints at their default."""
+    def joint_angles(self, feet, pitch=None):
+        """(N, n_joints) joint angles for (N, legs, 3) foot targets; the IK's joints at their default.
+        pitch: (N,) the trunk's pitch the soles are to be level at (bipeds; None: parallel to the trunk)."""
         xp = namespace(feet)
-        q_ik = self.ik.solve(feet, clamp=True)  # (N, legs, 3)
+        q_ik = self.ik.solve(feet, clamp=True) if pitch is None else self.ik.solve(feet, clamp=True, pitch=pitch)
         n = q_ik.shape[0]
         out = self.default[None].repeat(n, 0) if xp.__name__ == "numpy" else self.default[None].repeat(n, 1)
         out[:, self._flat] = q_ik.reshape(n, -1)
@@ -133,10 +174,12 @@ class Feedforward:
         return t, self.joint_targets(t)
 
 
-def make_feedforward(cfg, num_envs, backend="torch", device=None, seed=0, calibration=None, com_shift=None, kp=None):
+def make_feedforward(cfg, num_envs, backend="torch", device=None, seed=0, calibration=None, com_shift=None, kp=None,
+                     centroidal_map=None):
     """The feedforward of a task config: the generator named by ``control.feedforward`` + the IK;
     com_shift: the model's (``sim/model.py: com_shift``), used where ``slip.whole_body_com``; kp: the
-    PD stiffness per joint, for ``control.force_feedforward`` (needed where it is not 0).
+    PD stiffness per joint, for ``control.force_feedforward`` (needed where it is not 0); centroidal_map:
+    the model's (``sim/centroidal.py: fit_centroidal_map``), used where ``slip.centroidal``.
 
     ``feedforward = "none"`` (the RL-only baseline) still builds the SLIP FSM: the rewards track its
     velocity and foot targets; the env then sends the default pose as a_ff instead."""
@@ -156,7 +199,8 @@ def make_feedforward(cfg, num_envs, backend="torch", device=None, seed=0, calibr
     force = float(cfg.control.force_feedforward) if kind == "slip" else 0.0
     attitude = tuple(cfg.control.stance_attitude_gain) if kind == "slip" else (0.0, 0.0)
     return Feedforward(gen, ik, nominal, index, default, com_shift if cfg.slip.whole_body_com else None,
-                       kp=kp, force_feedforward=force, stance_attitude_gain=attitude)
+                       kp=kp, force_feedforward=force, stance_attitude_gain=attitude,
+                       centroidal_map=centroidal_map if cfg.slip.centroidal and kind == "slip" else None)
 
 
 def legs(ik_cfg, joint_names, default_joint_pos):

@@ -25,8 +25,7 @@ from ...math import Arrays, quat_rotate_inverse, quat_to_rpy
 from ...sim import default_qpos, load_model
 from ...sim.domain_rand import DomainRandomizer
 from ...sim.factory import make_sim
-from ...sim.model import com_shift, foot_contact_heights, joint_qpos_adr, model_facts, set_pd_gains
-from ...slip.feedforward import make_feedforward
+from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, model_feedforward, set_pd_gains
 from ...slip.fsm import STATES
 from ...slip.terrain import ground_height, landing_height, on_box
 from .box_curriculum import BoxCurriculum
@@ -68,8 +67,7 @@ class LeggedRobot(VecEnv):
         self.foot_radius = t(foot_contact_heights(self.model, cfg.asset.foot_sites))
 
         self.use_feedforward = cfg.control.feedforward != "none"
-        self.ff = make_feedforward(cfg, n, backend="torch", device=dev, seed=seed, com_shift=com_shift(self.model, cfg),
-                                   kp=facts["kp"])
+        self.ff = model_feedforward(cfg, self.model, n, backend="torch", device=dev, seed=seed, kp=facts["kp"])
         self.dr = DomainRandomizer(cfg.domain_rand, self.sim, self.model.body(cfg.asset.base_body).id, self.dt, seed,
                                    rest_target=self.default_joint_pos)
         self.arr = Arrays("torch", dev)
@@ -321,7 +319,8 @@ class LeggedRobot(VecEnv):
         charged here again and again; it shows in the velocity term, whose target points along x."""
         c = self.cfg.rewards
         yaw = torch.remainder(self.yaw - self.cycle_yaw + math.pi, 2 * math.pi) - math.pi
-        return -(c.k_p * self.pitch.abs() + c.k_y * yaw.abs() + c.k_r * self.roll.abs())
+        pitch = self.pitch - self.ff.planned_pitch(self.targets)   # a biped's centroidal plan pitches the trunk
+        return -(c.k_p * pitch.abs() + c.k_y * yaw.abs() + c.k_r * self.roll.abs())
 
     def _reward_velocity(self):
         v = self.targets.com_vel

@@ -53,6 +53,7 @@ class LeggedRobotCfg(BaseConfig):
         flight_tuck = 0.0               # m the flight leg is drawn up at the apex (feet over a step; fsm.py)
         lean_ramp_s = 0.0               # s state -1 eases into the lean (0: a step in the spring force; fsm.py)
         whole_body_com = True           # the SLIP mass is the whole-body CoM, not the base (slip/feedforward.py)
+        centroidal = False              # bipeds: the trunk pitches so the CoM follows the mass with no angular momentum
         placement_gain = 0.0            # s the landing feet go further ahead per m/s the robot is faster (fsm.py)
         distance_gain = 0.0             # jump-to-jump distance feedback on the robot's travel (fsm.py; 0: open loop)
         oscillator_period_s = None      # "w/o FSM" ablation

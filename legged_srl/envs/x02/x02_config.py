@@ -24,6 +24,9 @@ class X02JumpCfg(LeggedRobotCfg):
 
     class control(LeggedRobotCfg.control):
         k_b_deg = {"": 30.0}            # paper: 30 for the biped (every joint)
+        # half the SLIP's ground force as stance torques (on the ankles with slip.centroidal): the
+        # controller alone lands its jumps at 0.5, falls at 0.4 and 0.6 (docs/experiments.md)
+        force_feedforward = 0.5
 
     class commands(LeggedRobotCfg.commands):
         jump_distance = (0.2, 0.2)
@@ -31,11 +34,12 @@ class X02JumpCfg(LeggedRobotCfg):
     class slip(LeggedRobotCfg.slip):
         mass = 28.0
         stand_height = 0.82             # CoM 0.82 m above the soles at the default pose
-        stiffness = [4000.0, 4500.0, 6500.0, 0.0, 5000.0, 4000.0]
+        # a push of 6500 N/m needs 3x the hip's torque even with the centroidal plan (reference_check.py)
+        stiffness = [3000.0, 3500.0, 4000.0, 0.0, 3500.0, 3500.0]
         damping = [650.0, 60.0, 60.0, 0.0, 600.0, 650.0]
         push_extension = 0.06           # state 1 rest length beyond L_0 (m)
         compress_min = 0.05             # state 0 -> 1 needs at least this compression (m)
-        takeoff_extension = 0.03        # state 1 -> 2 at this extension (m): the leg is nearly straight
+        takeoff_extension = 0.01        # state 1 -> 2 at this extension (m): before the knee is straight
         landing_lead_s = 0.1            # foot lands ahead of the CoM by this times v_x (s)
         settle_pos = 0.003
         settle_vel = 0.05
@@ -45,6 +49,8 @@ class X02JumpCfg(LeggedRobotCfg):
         # with the CoM following the SLIP the X02's legs run into their reach in the push: the ankle
         # needs 2.7x its torque, the push drives backward (scripts/reference_check.py); the base follows
         whole_body_com = False
+        # ... the trunk pitches instead, so the CoM follows the mass with no angular momentum about it
+        centroidal = True
         oscillator_period_s = 1.75      # the FSM's cycle at 0.2 m
         oscillator_com_amplitude = 0.07
         oscillator_leg_amplitude = 0.06
