@@ -402,6 +402,16 @@ def test_a_run_config_restores_every_key_and_an_older_one_is_refused(tmp_path):
     with pytest.raises(ValueError, match="the run is of task 'go2_box_jump', not 'go2_jump'"):
         load_run(str(tmp_path), "go2_jump", *task_registry.get_cfgs("go2_jump"))
     saved = yaml.safe_load((tmp_path / "config.yaml").read_text())
+    # an X02 run from before slip.centroidal trained with the trunk level: it plays back so
+    x02 = tmp_path / "x02"
+    write_run_config(str(x02), "x02_jump", *task_registry.get_cfgs("x02_jump"), model_facts={"kp": [1.0]})
+    old = yaml.safe_load((x02 / "config.yaml").read_text())
+    del old["env"]["slip"]["centroidal"]
+    (x02 / "config.yaml").write_text(yaml.safe_dump(old))
+    x02_env, x02_train = task_registry.get_cfgs("x02_jump")
+    assert x02_env.slip.centroidal
+    load_run(str(x02), "x02_jump", x02_env, x02_train)
+    assert x02_env.slip.centroidal is False
     saved["env"]["assist"] = {"attitude_w": 0.0}
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(saved))
     with pytest.raises(ValueError, match="has assist, which this version's config does not: a run of an older legged_srl"):

@@ -44,6 +44,8 @@ def load_run(run_dir, task, env_cfg, train_cfg):
         restore(train_cfg, run["train"])
     except ValueError as e:
         raise ValueError(f"{where} {e}") from None
+    if "centroidal" not in run["env"].get("slip", {}):   # a run from before the centroidal plan: a level trunk
+        env_cfg.slip.centroidal = False
     return run
 
 
