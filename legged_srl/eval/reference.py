@@ -42,7 +42,6 @@ class ReferenceCheck:
     qpos: np.ndarray = None    # (T, nq) the motion judged, one row per step above
     tau: np.ndarray = None     # (T, nu) the joint torques it needs (actuator order)
     slip_travel: float = 0.0   # the SLIP mass's forward travel over the motion (m)
-    centroidal_map: np.ndarray = None   # (3, 3) the centroidal plan fitted to the motion (None: level)
 
     @property
     def stance(self):
@@ -161,8 +160,6 @@ def check_reference(task, cfg, cycles=1, max_steps=600, centroidal=None):
     from ..sim.model import foot_geoms, joint_qpos_adr
 
     centroidal = bool(cfg.slip.centroidal) if centroidal is None else centroidal
-    if centroidal and cfg.ik.kind != "biped":
-        raise ValueError(f"the centroidal mapping is for bipeds (ik.kind 'biped'); {task} has {cfg.ik.kind!r}")
     m = load_model(cfg)
     motion = reference_motion(cfg, m, cycles, max_steps, centroidal)
     qs, states, slip_pos = motion.qpos, motion.state, motion.slip_pos
@@ -229,8 +226,7 @@ def check_reference(task, cfg, cycles=1, max_steps=600, centroidal=None):
     slip_impulse = (float(cfg.slip.mass) * (slip_acc[push] + np.array([0.0, 9.81]))).sum(0) * dt
     return ReferenceCheck(task, mass, state, force, margin, tau_ratio, np.abs(qvel[:, dadr]), angmom,
                           slip_impulse, robot_impulse, list(cfg.asset.joint_names), qs[1:-1], taus,
-                          float(slip_pos[-1, 0] - slip_pos[0, 0]),
-                          motion.centroidal_map())
+                          float(slip_pos[-1, 0] - slip_pos[0, 0]))
 
 
 def play_open_loop(cfg, check, hold_s=1.0):

@@ -24,21 +24,14 @@ class CentroidalPose:
     def pose(self, u, feet_w):
         import math
 
-        from ..ik.planar import planar_ik
-
         x, z, th = u
         q = self.q0.copy()
         q[0], q[2] = x, z
         q[3:7] = [math.cos(th / 2), 0.0, math.sin(th / 2), 0.0]
         c, s = math.cos(th), math.sin(th)
-        ik = self.ff.ik
-        for leg, (h, k, a) in enumerate(self.ff.index):
-            rel = feet_w[leg] + np.array([0.0, 0.0, ik.sole]) - q[0:3]   # the ankle axis over a level sole
-            bx, bz = c * rel[0] - s * rel[2], s * rel[0] + c * rel[2]    # in the pitched base frame
-            qh, qk = planar_ik(np.array(bx - ik.hip_pos[leg][0]), np.array(bz - ik.hip_pos[leg][2]),
-                               ik.l1, ik.l2, +1.0, ik.name, True)
-            q[self.qadr[h]], q[self.qadr[k]] = float(qh), float(qk)
-            q[self.qadr[a]] = -(float(qh) + float(qk)) - th
+        rel = feet_w - q[0:3]
+        feet_b = np.stack([c * rel[:, 0] - s * rel[:, 2], rel[:, 1], s * rel[:, 0] + c * rel[:, 2]], -1)   # pitched base frame
+        q[self.qadr] = self.ff.joint_angles(feet_b[None], np.array([th]))[0]   # soles level in the world
         return q
 
     def residual(self, u, feet_w, com_target):
@@ -91,6 +84,8 @@ def reference_motion(cfg, m, cycles=1, max_steps=600, centroidal=False):
     from ..slip.terrain import landing_height
     from .model import com_shift, default_qpos, joint_qpos_adr
 
+    if centroidal and cfg.ik.kind != "biped":
+        raise ValueError(f"the centroidal mapping is for bipeds (ik.kind 'biped'), not {cfg.ik.kind!r}")
     # centroidal: the feet where the SLIP's are (its own CoM mapping replaces com_shift)
     ff = make_feedforward(cfg, 1, backend="numpy", com_shift=None if centroidal else com_shift(m, cfg),
                           kp=m.actuator_gainprm[:, 0])
@@ -138,6 +133,4 @@ def fit_centroidal_map(cfg, m=None):
     task's), from one jump of the centroidal mapping (module docstring)."""
     from .model import load_model
 
-    if cfg.ik.kind != "biped":
-        raise ValueError(f"slip.centroidal is for bipeds (ik.kind 'biped'), not {cfg.ik.kind!r}")
     return reference_motion(cfg, load_model(cfg) if m is None else m, centroidal=True).centroidal_map()

@@ -103,10 +103,11 @@ class Feedforward:
 
     def foot_targets(self, targets):
         """(N, legs, 3) foot targets in the base frame."""
-        feet = self._level_feet(targets)
-        if self._cmap is not None:   # the same feet seen from the planned (pitched, shifted) base
+        return self._foot_targets(targets, self._level_feet(targets), None if self._cmap is None else self._plan(targets))
+
+    def _foot_targets(self, targets, feet, plan):
+        if plan is not None:   # the same feet seen from the planned (pitched, shifted) base
             xp = namespace(feet)
-            plan = self._plan(targets)
             c, s = xp.cos(plan[:, 0])[:, None], xp.sin(plan[:, 0])[:, None]
             rx, rz = feet[..., 0] - plan[:, 1:2], feet[..., 2] - plan[:, 2:3]
             feet = xp.stack([c * rx - s * rz, feet[..., 1], s * rx + c * rz], -1)
@@ -127,16 +128,17 @@ class Feedforward:
 
     def joint_targets(self, targets):
         """(N, n_joints) a_ff in actuator order."""
-        feet = self.foot_targets(targets)
-        out = self.joint_angles(feet, None if self._cmap is None else self.planned_pitch(targets))
+        level = self._level_feet(targets)
+        plan = None if self._cmap is None else self._plan(targets)
+        feet = self._foot_targets(targets, level, plan)
+        out = self.joint_angles(feet, None if plan is None else plan[:, 0])
         if self.force_feedforward:
-            level = self._cmap is not None
-            q_ik = (self.joint_angles(self._level_feet(targets)) if level else out)[:, self._flat].reshape(feet.shape)
+            q_ik = (out if plan is None else self.joint_angles(level))[:, self._flat].reshape(feet.shape)
             tau = self.leg_torques(targets, q_ik).reshape(feet.shape[0], -1)
             offset = self.force_feedforward * tau / self._kp[self._flat]
-            if level:   # the planned pitch holds the trunk: each leg's offsets go to its ankle
+            if plan is not None:   # the planned pitch holds the trunk: each leg's offsets go to its ankle
                 legs = offset.reshape(feet.shape)
-                offset = (0 * legs + legs.sum(-1, keepdims=True) * self._ankle_only).reshape(offset.shape)
+                offset = (legs.sum(-1, keepdims=True) * self._ankle_only).reshape(offset.shape)
             out[:, self._flat] = out[:, self._flat] + offset
         return out
 
