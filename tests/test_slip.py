@@ -450,20 +450,23 @@ def test_with_com_shift_the_whole_body_com_follows_the_slip_mass():
 def test_force_feedforward_is_the_legs_jacobian_transpose(robot_cfg):
     """control.force_feedforward: the joint torques it adds are -J^T f with MuJoCo's own foot Jacobian
     at the a_ff angles (f: each leg's share of the SLIP's ground force), folded into a_ff as tau / kp
-    times the gain, in the states FORCE_STATES; nothing in flight and landing; numpy == torch."""
+    times the gain, in the states FORCE_STATES; nothing in flight and landing; numpy == torch. With
+    the X02's centroidal plan, the Jacobian of the legs under the trunk at its planned pitch."""
     import mujoco
 
     from legged_srl.sim import default_qpos, load_model
+    from legged_srl.sim.centroidal import fit_centroidal_map
     from legged_srl.sim.model import joint_qpos_adr, model_facts
     from legged_srl.slip.feedforward import FORCE_STATES
 
     model = load_model(robot_cfg)
     kp = np.asarray(model_facts(model, robot_cfg)["kp"])
+    C = fit_centroidal_map(robot_cfg) if robot_cfg.slip.centroidal else None
     robot_cfg.control.force_feedforward = 0.0
-    plain = make_feedforward(robot_cfg, 1, backend="numpy", kp=kp)
+    plain = make_feedforward(robot_cfg, 1, backend="numpy", kp=kp, centroidal_map=C)
     robot_cfg.control.force_feedforward = 0.7
-    ff = make_feedforward(robot_cfg, 1, backend="numpy", kp=kp)
-    ff_t = make_feedforward(robot_cfg, 1, backend="torch", kp=kp)
+    ff = make_feedforward(robot_cfg, 1, backend="numpy", kp=kp, centroidal_map=C)
+    ff_t = make_feedforward(robot_cfg, 1, backend="torch", kp=kp, centroidal_map=C)
     qadr, dadr = joint_qpos_adr(model)
     d = mujoco.MjData(model)
     jac = np.zeros((3, model.nv))
@@ -479,6 +482,8 @@ def test_force_feedforward_is_the_legs_jacobian_transpose(robot_cfg):
             seen.add(state)
             continue
         d.qpos[:] = default_qpos(model, robot_cfg)
+        pitch = float(ff.planned_pitch(t)[0])
+        d.qpos[3:7] = [np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0]
         d.qpos[qadr] = a0[0]
         mujoco.mj_forward(model, d)
         force = ff.gen.force(t.state, t.com_pos, t.com_vel, t.foot_pos)[0]

@@ -23,8 +23,8 @@ A biped's legs are heavy: with the trunk level its push drives backward and the 
 the model by ``sim/centroidal.py: fit_centroidal_map``), the trunk is planned to pitch and the base to
 shift with the deviation, [pitch, dx, dz] = [1, dev] C, as the mapping that keeps the whole-body CoM on
 the SLIP mass with no angular momentum about it does; the foot targets are those feet seen from the
-pitched, shifted base and the ankles keep the soles level. The force feedforward's offsets (from the
-level legs) then all go to the ankle, as their sum: the planned pitch, not the hip, holds the trunk.
+pitched, shifted base and the ankles keep the soles level. The force feedforward's torques are then
+those of the pitched legs, with the SLIP's force seen from the pitched base.
 
 The SLIP is planar and knows no attitude. In stance the legs on the low side lengthen by
 ``stance_attitude_gain`` (roll, pitch: m per rad of the trunk's measured tilt, ``attitude`` set by the
@@ -74,7 +74,6 @@ class Feedforward:
         if self.centroidal_map is not None and not hasattr(ik, "sole"):
             raise ValueError("slip.centroidal plans the trunk's pitch over level soles: bipeds only (ik.kind 'biped')")
         self._cmap = None if centroidal_map is None else a.asarray(self.centroidal_map)
-        self._ankle_only = a.asarray([0.0, 0.0, 1.0])   # [hip, knee, ankle] of a biped IK leg
         if self.force_feedforward:
             if kp is None or not hasattr(generator, "force"):
                 raise ValueError("force_feedforward needs the PD's kp and a SLIP generator (control.feedforward = 'slip')")
@@ -133,13 +132,9 @@ class Feedforward:
         feet = self._foot_targets(targets, level, plan)
         out = self.joint_angles(feet, None if plan is None else plan[:, 0])
         if self.force_feedforward:
-            q_ik = (out if plan is None else self.joint_angles(level))[:, self._flat].reshape(feet.shape)
-            tau = self.leg_torques(targets, q_ik).reshape(feet.shape[0], -1)
-            offset = self.force_feedforward * tau / self._kp[self._flat]
-            if plan is not None:   # the planned pitch holds the trunk: each leg's offsets go to its ankle
-                legs = offset.reshape(feet.shape)
-                offset = (legs.sum(-1, keepdims=True) * self._ankle_only).reshape(offset.shape)
-            out[:, self._flat] = out[:, self._flat] + offset
+            q_ik = out[:, self._flat].reshape(feet.shape)
+            tau = self.leg_torques(targets, q_ik, None if plan is None else plan[:, 0]).reshape(feet.shape[0], -1)
+            out[:, self._flat] = out[:, self._flat] + self.force_feedforward * tau / self._kp[self._flat]
         return out
 
     def joint_angles(self, feet, pitch=None):
@@ -152,14 +147,17 @@ class Feedforward:
         out[:, self._flat] = q_ik.reshape(n, -1)
         return out
 
-    def leg_torques(self, targets, q_ik, eps=1e-3):
+    def leg_torques(self, targets, q_ik, pitch=None, eps=1e-3):
         """(N, legs, 3) joint torques -J^T f making each leg's foot press the ground with its share f of
         the SLIP's ground force (x, z; 0 in flight and landing); J by central differences of the IK's
-        forward kinematics."""
+        forward kinematics; pitch: (N,) the trunk's (the force turned into its frame; None: level)."""
         xp = namespace(q_ik)
         force = self.gen.force(targets.state, targets.com_pos, targets.com_vel, targets.foot_pos)
         driven = sum(targets.state == s for s in FORCE_STATES) > 0
         force = xp.where(driven[:, None], force, 0 * force)
+        if pitch is not None:   # world -> base frame, as _foot_targets turns the feet
+            c, s = xp.cos(pitch), xp.sin(pitch)
+            force = xp.stack([c * force[:, 0] - s * force[:, 1], s * force[:, 0] + c * force[:, 1]], -1)
         legs = q_ik.shape[-2]
         f = xp.stack([force[:, 0], 0 * force[:, 0], force[:, 1]], -1)[:, None, :] / legs   # (N, 1, 3)
         cols = []

@@ -24,8 +24,8 @@ class X02JumpCfg(LeggedRobotCfg):
 
     class control(LeggedRobotCfg.control):
         k_b_deg = {"": 30.0}            # paper: 30 for the biped (every joint)
-        # half the SLIP's ground force as stance torques (on the ankles with slip.centroidal): the
-        # controller alone lands its jumps at 0.5, falls at 0.4 and 0.6 (docs/experiments.md)
+        # half the SLIP's ground force as stance torques: the controller alone (DR off) lands its
+        # jumps from 0.4 to 0.7, falls at 0.3 and 0.8 (docs/experiments.md)
         force_feedforward = 0.5
 
     class commands(LeggedRobotCfg.commands):
