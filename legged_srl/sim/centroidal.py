@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..math import quat_rotate_inverse
+
 
 class CentroidalPose:
     """The base (x, z, pitch) that puts the whole-body CoM at a target with zero angular momentum
@@ -28,9 +30,7 @@ class CentroidalPose:
         q = self.q0.copy()
         q[0], q[2] = x, z
         q[3:7] = [math.cos(th / 2), 0.0, math.sin(th / 2), 0.0]
-        c, s = math.cos(th), math.sin(th)
-        rel = feet_w - q[0:3]
-        feet_b = np.stack([c * rel[:, 0] - s * rel[:, 2], rel[:, 1], s * rel[:, 0] + c * rel[:, 2]], -1)   # pitched base frame
+        feet_b = quat_rotate_inverse(np.repeat(q[None, 3:7], len(feet_w), 0), feet_w - q[0:3])   # pitched base frame
         q[self.qadr] = self.ff.joint_angles(feet_b[None], np.array([th]))[0]   # soles level in the world
         return q
 
@@ -113,8 +113,9 @@ def reference_motion(cfg, m, cycles=1, max_steps=600, centroidal=False):
         q = q0.copy()
         q[0] += t.foot_pos[0, 0] - p_f0[0] + shift[0]
         q[2] += t.foot_pos[0, 1] - p_f0[1] + shift[2]
-        q[qadr] = ff.joint_angles(foot_targets)[0]   # the reference's pose (a_ff without the force's torques)
-        if centroidal:   # the same feet in the world, the base solved for
+        if not centroidal:
+            q[qadr] = ff.joint_angles(foot_targets)[0]   # the reference's pose (a_ff without the force's torques)
+        else:   # the same feet in the world, the base solved for
             feet_w = q[0:3][None] + foot_targets[0]
             level = q[[0, 2]]
             u, q = solver.solve(u, feet_w, com0 + t.com_pos[0] - p_m0)

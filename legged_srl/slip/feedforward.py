@@ -39,6 +39,18 @@ from .fsm import ACCEL, CONTACT, FLIGHT, INIT, RECOVERY
 FORCE_STATES = (INIT, CONTACT, ACCEL, RECOVERY)   # the SLIP states whose ground force the legs are driven with
 
 
+def _deviation(targets):
+    """(N, 2) the SLIP leg's deviation (x, z) from its stand offset."""
+    return (targets.com_pos - targets.foot_pos) - targets.stand_offset
+
+
+def _pitched(pitch, x, z):
+    """World-frame (x, z) seen from a frame pitched by ``pitch`` (rad, > 0 nose down)."""
+    xp = namespace(x)
+    c, s = xp.cos(pitch), xp.sin(pitch)
+    return c * x - s * z, s * x + c * z
+
+
 class Feedforward:
     def __init__(self, generator, ik, nominal_feet, ik_joint_index, default_joint_pos, com_shift=None,
                  kp=None, force_feedforward=0.0, stance_attitude_gain=(0.0, 0.0), centroidal_map=None):
@@ -86,30 +98,29 @@ class Feedforward:
 
     def planned_pitch(self, targets):
         """(N,) the trunk's planned pitch (rad; 0 without a centroidal map)."""
-        return self._plan(targets)[:, 0]
+        return self._plan(_deviation(targets))[:, 0]
 
-    def _plan(self, targets):
-        """(N, 3) [pitch, base dx, base dz] of the centroidal map (zeros without one)."""
-        dev = (targets.com_pos - targets.foot_pos) - targets.stand_offset
+    def _plan(self, dev):
+        """(N, 3) [pitch, base dx, base dz] of the centroidal map for the SLIP leg's deviation dev
+        (zeros without a map)."""
         xp = namespace(dev)
         if self._cmap is None:
             return xp.stack([0 * dev[:, 0]] * 3, -1)
         return self._cmap[0][None] + dev @ self._cmap[1:]
 
-    def _level_feet(self, targets):
-        dev = (targets.com_pos - targets.foot_pos) - targets.stand_offset  # (N, 2) the SLIP leg's deviation
+    def _level_feet(self, dev):
         return self.legs_at(dev if self._leg_map is None else dev @ self._leg_map)
 
     def foot_targets(self, targets):
         """(N, legs, 3) foot targets in the base frame."""
-        return self._foot_targets(targets, self._level_feet(targets), None if self._cmap is None else self._plan(targets))
+        dev = _deviation(targets)
+        return self._foot_targets(targets, self._level_feet(dev), None if self._cmap is None else self._plan(dev))
 
     def _foot_targets(self, targets, feet, plan):
         if plan is not None:   # the same feet seen from the planned (pitched, shifted) base
             xp = namespace(feet)
-            c, s = xp.cos(plan[:, 0])[:, None], xp.sin(plan[:, 0])[:, None]
-            rx, rz = feet[..., 0] - plan[:, 1:2], feet[..., 2] - plan[:, 2:3]
-            feet = xp.stack([c * rx - s * rz, feet[..., 1], s * rx + c * rz], -1)
+            x, z = _pitched(plan[:, 0:1], feet[..., 0] - plan[:, 1:2], feet[..., 2] - plan[:, 2:3])
+            feet = xp.stack([x, feet[..., 1], z], -1)
         if self.attitude is None or not any(self.attitude_gain):
             return feet
         xp = namespace(feet)
@@ -127,8 +138,9 @@ class Feedforward:
 
     def joint_targets(self, targets):
         """(N, n_joints) a_ff in actuator order."""
-        level = self._level_feet(targets)
-        plan = None if self._cmap is None else self._plan(targets)
+        dev = _deviation(targets)
+        level = self._level_feet(dev)
+        plan = None if self._cmap is None else self._plan(dev)
         feet = self._foot_targets(targets, level, plan)
         out = self.joint_angles(feet, None if plan is None else plan[:, 0])
         if self.force_feedforward:
@@ -156,8 +168,7 @@ class Feedforward:
         driven = sum(targets.state == s for s in FORCE_STATES) > 0
         force = xp.where(driven[:, None], force, 0 * force)
         if pitch is not None:   # world -> base frame, as _foot_targets turns the feet
-            c, s = xp.cos(pitch), xp.sin(pitch)
-            force = xp.stack([c * force[:, 0] - s * force[:, 1], s * force[:, 0] + c * force[:, 1]], -1)
+            force = xp.stack(_pitched(pitch, force[:, 0], force[:, 1]), -1)
         legs = q_ik.shape[-2]
         f = xp.stack([force[:, 0], 0 * force[:, 0], force[:, 1]], -1)[:, None, :] / legs   # (N, 1, 3)
         cols = []
