@@ -61,14 +61,17 @@ def test_subset_reset_leaves_others(robot_cfg, backend):
     keep = torch.tensor([0, 2])
     assert torch.equal(sim.qpos[keep], before[0][keep])
     assert torch.equal(sim.qvel[keep], before[1][keep])
-    if backend == "mujoco":
-        assert torch.equal(sim.sensordata[keep], before[2][keep])
-    # (MuJoCo Warp's forward after a reset runs on every world: their sensors are refreshed from
-    # their unchanged state, which moves them by the one-substep lag of mj_step's sensors.)
+    assert torch.equal(sim.sensordata[keep], before[2][keep])
     torch.testing.assert_close(sim.qpos[ids], q0[ids])
     # the sensors of the reset worlds describe their new state
     com = sim.sensor("com_pos")[ids]
     assert (com[:, 2] - robot_cfg.init_state.base_height).abs().max() < 0.1
+    if backend == "warp":   # its reset runs the sensors' stages only: what a whole forward gives them
+        import mujoco_warp as mjw
+
+        reset_sensors = sim.sensordata[ids].clone()
+        mjw.forward(sim.m, sim.d)
+        torch.testing.assert_close(reset_sensors, sim.sensordata[ids], atol=1e-6, rtol=0)
 
 
 # ranges covering real Go2 actuators (the rows' defaults keep the model's own)

@@ -11,6 +11,7 @@
 """
 import warnings
 
+import mujoco
 import numpy as np
 import torch
 import warp as wp
@@ -52,9 +53,11 @@ class WarpSim(Sim):
         self._overflow = torch.zeros(3, dtype=torch.int32, device=self.device)  # max nacon, ncollision, nefc seen
         self._reset_mask = torch.zeros(n, dtype=torch.bool, device=self.device)
         self._wp_reset_mask = wp.from_torch(self._reset_mask)
+        self._fields = {}
         self.use_graph = self.wp_device.is_cuda if use_graph is None else use_graph
         self._graph = None
-        self._fwd_graph = None
+        self._sens_graph = None
+        self._acc_sensors = bool((model.sensor_needstage == mujoco.mjtStage.mjSTAGE_ACC).any())
         self.in_capture = False   # set while an outer (torch) CUDA graph captures the env step
 
     # --- state --------------------------------------------------------------------------------
@@ -78,8 +81,16 @@ class WarpSim(Sim):
         for _ in range(self.decimation):
             mjw.step(self.m, self.d)
 
-    def _forward(self):
-        mjw.forward(self.m, self.d)
+    def _sensors(self):
+        if self._acc_sensors:
+            mjw.forward(self.m, self.d)
+            return
+        # the position and velocity stages the sensors read, not the collision and constraint solve of a
+        # whole forward: the next step's forward computes those again from the same state
+        mjw.fwd_kinematics(self.m, self.d)
+        mjw.sensor_pos(self.m, self.d)
+        mjw.com_vel(self.m, self.d)
+        mjw.sensor_vel(self.m, self.d)
 
     def _capture(self, fn):
         with wp.ScopedDevice(self.wp_device):
@@ -102,8 +113,15 @@ class WarpSim(Sim):
         self._replay(self._physics, "_graph")
         self._track_overflow()
 
-    def forward(self):
-        self._replay(self._forward, "_fwd_graph")
+    @torch.compiler.disable   # Warp launches: a compiled env step calls them, never traces them
+    def update_sensors(self):
+        """The sensors of the current state."""
+        self._replay(self._sensors, "_sens_graph")
+
+    @torch.compiler.disable
+    def _reset_data(self):
+        with wp.ScopedDevice(self.wp_device):
+            mjw.reset_data(self.m, self.d, reset=self._wp_reset_mask)
 
     @property
     def unstable(self):
@@ -135,13 +153,12 @@ class WarpSim(Sim):
         """Reset the masked worlds to (qpos, qvel) rows without reading the mask on the host. Every
         world is forwarded; the others keep their sensor values, so they go on as if untouched."""
         self._reset_mask.copy_(mask)
-        with wp.ScopedDevice(self.wp_device):
-            mjw.reset_data(self.m, self.d, reset=self._wp_reset_mask)
+        self._reset_data()
         m = mask[:, None]
         self._qpos.copy_(torch.where(m, qpos.to(self._qpos.dtype), self._qpos))
         self._qvel.copy_(torch.where(m, qvel.to(self._qvel.dtype), self._qvel))
         sens = self._sens.clone()
-        self.forward()
+        self.update_sensors()
         self._sens.copy_(torch.where(m, self._sens, sens))
 
     def set_qvel(self, mask, qvel):
@@ -161,6 +178,6 @@ class WarpSim(Sim):
         xpos.copy_(torch.where(mask[:, None], pos.to(xpos.dtype), xpos))
 
     def _field(self, name):
-        if name == GRAVITY_FIELD:
-            return wp.to_torch(self._gravity)
-        return wp.to_torch(getattr(self.m, name))
+        if name not in self._fields:   # the views made once (the first DR draw, at the env's reset)
+            self._fields[name] = wp.to_torch(self._gravity if name == GRAVITY_FIELD else getattr(self.m, name))
+        return self._fields[name]
