@@ -402,41 +402,6 @@ def test_masked_step_matches_indexed_step(task):
     torch.testing.assert_close(envs[1].sim.qpos, envs[0].sim.qpos, atol=1e-4, rtol=1e-4)
 
 
-@pytest.mark.parametrize("task", TASKS)
-def test_compiled_step_matches_eager_step(task):
-    """The GPU fuses the step's torch ops with torch.compile: the SLIP feedforward traces as one graph
-    (a host read or an untraceable call in it would split the fusion), and the compiled step (dynamo's
-    tracing and replay of the step's state updates; inductor's kernels are the GPU's) computes what the
-    eager step does, resets and every DR row included."""
-    import torch._dynamo as dynamo
-
-    envs = [make_env(task, 4, dr=True, backend="warp", dr_rows=ALL_DR_ROWS) for _ in range(3)]
-    for env in envs:   # as on the GPU: masked resets and draws every step, torch's default generator
-        env.dr.sync_free = True
-        env.gen = env.dr.gen = env.ff.gen._rng = None
-        env.episode_length_buf = torch.tensor([0, 990, 995, 0])   # time-outs within the run
-    probe = envs.pop()   # explain runs the step it traces
-    assert dynamo.explain(probe.ff.step)(probe.dt).graph_break_count == 0
-    dynamo.reset()
-    envs[1]._pre_physics = torch.compile(envs[1]._pre_physics, backend="aot_eager")
-    envs[1]._post_physics = torch.compile(envs[1]._post_physics, backend="aot_eager")
-    gen = torch.Generator().manual_seed(0)
-    resets = 0
-    for i in range(20):
-        a = torch.rand(4, envs[0].num_actions, generator=gen) * 2 - 1
-        out = []
-        for env in envs:
-            torch.manual_seed(i)   # the same draws for both
-            out.append(env.step(a))
-        (o0, r0, d0, _), (o1, r1, d1, _) = out
-        torch.testing.assert_close(o1["policy"], o0["policy"])
-        torch.testing.assert_close(o1["privileged"], o0["privileged"])
-        torch.testing.assert_close(r1, r0)
-        assert torch.equal(d0, d1)
-        resets += int(d0.sum())
-    assert resets >= 2
-
-
 class HostWork(TorchFunctionMode):
     """Torch calls made by legged_srl that read the device from the host or hand it host data (a list
     or numpy index, a tensor made from Python values): on a GPU each is a sync or a host-to-device

@@ -4,8 +4,6 @@ The SLIP FSM and the IK are written against the small set of functions that nump
 share by name (sqrt, arccos, arctan2, clip, where, ...), so the same code runs batched on the GPU
 during training and on a robot computer with numpy alone. Only array creation differs.
 """
-import sys
-
 import numpy as np
 
 _CONSTANTS = {}  # small constant tensors by (values, dtype, device): made once, no host->device copy per call
@@ -13,11 +11,12 @@ _CONSTANTS = {}  # small constant tensors by (values, dtype, device): made once,
 
 def namespace(x):
     """The array module of ``x``: numpy for numpy arrays, torch for tensors."""
-    torch = sys.modules.get("torch")   # never imported here: the deploy path has no torch
-    if torch is not None and isinstance(x, torch.Tensor):   # first: torch.compile traces this branch
-        return torch
     if isinstance(x, np.ndarray) or np.isscalar(x):
         return np
+    import torch  # imported lazily: the deploy path never has torch
+
+    if isinstance(x, torch.Tensor):
+        return torch
     raise TypeError(f"expected a numpy array or torch tensor, got {type(x).__name__}")
 
 
@@ -60,8 +59,6 @@ class Arrays:
 
         if isinstance(x, torch.Tensor):
             return torch.as_tensor(x, **self._kw(dtype))
-        if torch.compiler.is_compiling():   # a constant of the compiled graph (no host copy per call)
-            return torch.tensor(x, **self._kw(dtype))
         a = np.asarray(x)
         if a.size > 64:
             return torch.as_tensor(a, **self._kw(dtype))

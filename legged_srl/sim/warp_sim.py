@@ -53,7 +53,6 @@ class WarpSim(Sim):
         self._overflow = torch.zeros(3, dtype=torch.int32, device=self.device)  # max nacon, ncollision, nefc seen
         self._reset_mask = torch.zeros(n, dtype=torch.bool, device=self.device)
         self._wp_reset_mask = wp.from_torch(self._reset_mask)
-        self._fields = {}
         self.use_graph = self.wp_device.is_cuda if use_graph is None else use_graph
         self._graph = None
         self._sens_graph = None
@@ -113,15 +112,9 @@ class WarpSim(Sim):
         self._replay(self._physics, "_graph")
         self._track_overflow()
 
-    @torch.compiler.disable   # Warp launches: a compiled env step calls them, never traces them
     def update_sensors(self):
         """The sensors of the current state."""
         self._replay(self._sensors, "_sens_graph")
-
-    @torch.compiler.disable
-    def _reset_data(self):
-        with wp.ScopedDevice(self.wp_device):
-            mjw.reset_data(self.m, self.d, reset=self._wp_reset_mask)
 
     @property
     def unstable(self):
@@ -150,10 +143,11 @@ class WarpSim(Sim):
 
     # --- resets and writes --------------------------------------------------------------------
     def reset(self, mask, qpos, qvel):
-        """Reset the masked worlds to (qpos, qvel) rows without reading the mask on the host. Every
-        world is forwarded; the others keep their sensor values, so they go on as if untouched."""
+        """Reset the masked worlds to (qpos, qvel) rows without reading the mask on the host. The
+        sensors are computed for every world; the others keep their values, so they go on as if untouched."""
         self._reset_mask.copy_(mask)
-        self._reset_data()
+        with wp.ScopedDevice(self.wp_device):
+            mjw.reset_data(self.m, self.d, reset=self._wp_reset_mask)
         m = mask[:, None]
         self._qpos.copy_(torch.where(m, qpos.to(self._qpos.dtype), self._qpos))
         self._qvel.copy_(torch.where(m, qvel.to(self._qvel.dtype), self._qvel))
@@ -178,6 +172,6 @@ class WarpSim(Sim):
         xpos.copy_(torch.where(mask[:, None], pos.to(xpos.dtype), xpos))
 
     def _field(self, name):
-        if name not in self._fields:   # the views made once (the first DR draw, at the env's reset)
-            self._fields[name] = wp.to_torch(self._gravity if name == GRAVITY_FIELD else getattr(self.m, name))
-        return self._fields[name]
+        if name == GRAVITY_FIELD:
+            return wp.to_torch(self._gravity)
+        return wp.to_torch(getattr(self.m, name))

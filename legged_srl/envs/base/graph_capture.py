@@ -34,6 +34,9 @@ class CapturedStep:
         import warp as wp
 
         env, sim = self.env, self.env.sim
+        env.gen = env.dr.gen = None   # custom generators cannot be captured
+        if hasattr(env.ff.gen, "_rng"):
+            env.ff.gen._rng = None
         slots = tensor_slots(self.owners)
         kept = {k: getattr(env, k) for k in ("obs", "targets")}
         self.actions = actions.clone()

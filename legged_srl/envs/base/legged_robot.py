@@ -108,14 +108,6 @@ class LeggedRobot(VecEnv):
 
         use_graph = bool(cfg.sim.graph_step) and dev.type == "cuda" and hasattr(self.sim, "in_capture")
         self._captured = CapturedStep(self, self._captured_owners()) if use_graph else None
-        if use_graph:   # custom generators can be neither captured nor traced: torch's default one (seeded by the run)
-            self.gen = self.dr.gen = None
-            if hasattr(self.ff.gen, "_rng"):
-                self.ff.gen._rng = None
-        if use_graph and cfg.sim.compile_step:
-            # the step's ~1300 small torch ops fused into a few kernels; random draws stay torch's own
-            fuse = lambda fn: torch.compile(fn, options={"fallback_random": True})  # noqa: E731
-            self._pre_physics, self._post_physics = fuse(self._pre_physics), fuse(self._post_physics)
         self.reset_idx(torch.arange(n, device=dev))
         self.obs = self._compute_observations()
 
@@ -205,12 +197,6 @@ class LeggedRobot(VecEnv):
 
     def _step_device(self, actions):
         """One control step, all on the device (no host reads): capturable into a CUDA graph."""
-        self.sim.set_ctrl(self._pre_physics(actions))
-        self.sim.step()
-        self._post_physics()
-
-    def _pre_physics(self, actions):
-        """The joint targets the PD applies now: a_ff + k_b a_fb, through the DR's latency."""
         a_fb = torch.clamp(actions, -1.0, 1.0)
         self.actions = a_fb
         gen = self.ff.gen
@@ -224,9 +210,8 @@ class LeggedRobot(VecEnv):
         self.targets, a_ff = self.ff.step(self.dt)
         self.a_ff = a_ff if self.use_feedforward else self.default_joint_pos.expand_as(a_ff)
         target = torch.clamp(self.a_ff + self.k_b * a_fb, self.joint_lower, self.joint_upper)
-        return self.dr.delayed(target)   # the action latency row of the DR
-
-    def _post_physics(self):
+        self.sim.set_ctrl(self.dr.delayed(target))   # the action latency row of the DR
+        self.sim.step()
         self.episode_length_buf += 1
         self.episode_steps += 1
         self.dr.step(self.episode_length_buf)

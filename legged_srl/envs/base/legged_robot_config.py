@@ -127,7 +127,6 @@ class LeggedRobotCfg(BaseConfig):
     class sim:
         dt = 0.005                      # physics step (s); decimation = control_dt / dt
         graph_step = True               # GPU (MuJoCo Warp): capture the whole env step in one CUDA graph
-        compile_step = True             # ... with its torch ops fused by torch.compile (a one-off compile at the start)
         # MuJoCo Warp's contact and constraint buffers per world (None: sized from the model,
         # legged_srl/sim/warp_sim.py); an overflow is reported in the log (/sim/overflow)
         nconmax = None
