@@ -113,22 +113,28 @@ class Feedforward:
 
     def foot_targets(self, targets):
         """(N, legs, 3) foot targets in the base frame."""
-        dev = _deviation(targets)
-        return self._foot_targets(targets, self._level_feet(dev), None if self._cmap is None else self._plan(dev))
+        return self._feet_and_pitch(targets)[0]
 
-    def _foot_targets(self, targets, feet, plan):
-        if plan is not None:   # the same feet seen from the planned (pitched, shifted) base
+    def _feet_and_pitch(self, targets):
+        """The foot targets (N, legs, 3) in the base frame and the trunk's planned pitch (N,), None
+        without a centroidal map."""
+        dev = _deviation(targets)
+        feet = self._level_feet(dev)
+        planned = None
+        if self._cmap is not None:   # the same feet seen from the planned (pitched, shifted) base
+            plan = self._plan(dev)
+            planned = plan[:, 0]
             xp = namespace(feet)
             x, z = _pitched(plan[:, 0:1], feet[..., 0] - plan[:, 1:2], feet[..., 2] - plan[:, 2:3])
             feet = xp.stack([x, feet[..., 1], z], -1)
         if self.attitude is None or not any(self.attitude_gain):
-            return feet
+            return feet, planned
         xp = namespace(feet)
         roll, pitch = self.attitude[:, 0:1], self.attitude[:, 1:2]
         # roll > 0 lifts the left side, pitch > 0 lowers the nose: raise the feet of the high side
         dz = self.attitude_gain[0] * roll * self._side[None] - self.attitude_gain[1] * pitch * self._front[None]
         dz = xp.where((targets.state != FLIGHT)[:, None], dz, 0 * dz)
-        return xp.stack([feet[..., 0], feet[..., 1], feet[..., 2] + dz], -1)
+        return xp.stack([feet[..., 0], feet[..., 1], feet[..., 2] + dz], -1), planned
 
     def legs_at(self, dev):
         """(N, legs, 3) foot targets of every leg deviating by dev ((N, 2), x and z) from its stand pose."""
@@ -138,14 +144,11 @@ class Feedforward:
 
     def joint_targets(self, targets):
         """(N, n_joints) a_ff in actuator order."""
-        dev = _deviation(targets)
-        level = self._level_feet(dev)
-        plan = None if self._cmap is None else self._plan(dev)
-        feet = self._foot_targets(targets, level, plan)
-        out = self.joint_angles(feet, None if plan is None else plan[:, 0])
+        feet, pitch = self._feet_and_pitch(targets)
+        out = self.joint_angles(feet, pitch)
         if self.force_feedforward:
             q_ik = out[:, self._flat].reshape(feet.shape)
-            tau = self.leg_torques(targets, q_ik, None if plan is None else plan[:, 0]).reshape(feet.shape[0], -1)
+            tau = self.leg_torques(targets, q_ik, pitch).reshape(feet.shape[0], -1)
             out[:, self._flat] = out[:, self._flat] + self.force_feedforward * tau / self._kp[self._flat]
         return out
 
@@ -167,7 +170,7 @@ class Feedforward:
         force = self.gen.force(targets.state, targets.com_pos, targets.com_vel, targets.foot_pos)
         driven = sum(targets.state == s for s in FORCE_STATES) > 0
         force = xp.where(driven[:, None], force, 0 * force)
-        if pitch is not None:   # world -> base frame, as _foot_targets turns the feet
+        if pitch is not None:   # world -> base frame, as _feet_and_pitch turns the feet
             force = xp.stack(_pitched(pitch, force[:, 0], force[:, 1]), -1)
         legs = q_ik.shape[-2]
         f = xp.stack([force[:, 0], 0 * force[:, 0], force[:, 1]], -1)[:, None, :] / legs   # (N, 1, 3)
