@@ -31,6 +31,9 @@ def make(task, n=4):
     with torch.no_grad():   # a non-trivial normalizer, so the test sees it inside the ONNX file
         actor.obs_normalizer._mean.uniform_(-0.5, 0.5)
         actor.obs_normalizer._std.uniform_(0.5, 2.0)
+        last = [m for m in actor.mlp.modules() if isinstance(m, torch.nn.Linear)][-1]
+        last.weight.normal_(0.0, 0.1)   # a fresh actor outputs 0 (ResidualGaussian): let the network show
+        last.bias.uniform_(-0.1, 0.1)
     return env, actor
 
 

@@ -151,3 +151,18 @@ def test_captured_act_and_update_match_eager_on_the_gpu(monkeypatch):
     for k in eager:
         torch.testing.assert_close(graph[k], eager[k], atol=1e-5, rtol=1e-4, msg=k)
     assert lr_g == pytest.approx(lr_e, rel=1e-5)
+
+
+def test_a_fresh_policy_adds_nothing_to_the_feedforward():
+    """ResidualGaussian: a new actor's mean is 0 for any observation (SRL starts from the SLIP
+    controller), its exploration is init_noise_std, and one update moves the mean off 0."""
+    alg, env, tcfg = _cpu_ppo()
+    obs = env.get_observations()
+    obs["policy"] = obs["policy"] + torch.randn_like(obs["policy"])
+    with torch.inference_mode():
+        assert float(alg.get_policy()(obs).abs().max()) == 0.0
+    assert alg.actor.distribution.std_param.detach() == pytest.approx(torch.full((env.num_actions,), tcfg.policy.init_noise_std))
+    rollout(alg, env, tcfg.runner.num_steps_per_env)
+    alg.update()
+    with torch.inference_mode():
+        assert float(alg.get_policy()(obs).abs().max()) > 1e-4

@@ -135,8 +135,6 @@ def run_steps(run_dir):
 
 def zero_policy_bundle(task, out, device="cpu"):
     """A bundle whose policy always outputs 0: the SLIP feedforward alone (k_b = 0 in effect)."""
-    import torch
-
     from ..envs import task_registry
     from ..rl.export import export_bundle
     from ..rl.runner import SrlRunner, rsl_rl_cfg
@@ -145,12 +143,7 @@ def zero_policy_bundle(task, out, device="cpu"):
     env_cfg.env.num_envs = 1
     env = task_registry.make_env(task, env_cfg, sim_backend="mujoco", sim_device=device)
     runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=None, device=device)
-    actor = runner.alg.get_policy()
-    last = [m for m in actor.mlp.modules() if isinstance(m, torch.nn.Linear)][-1]
-    with torch.no_grad():
-        last.weight.zero_()
-        last.bias.zero_()
-    export_bundle(actor, env, task, out)
+    export_bundle(runner.alg.get_policy(), env, task, out)   # a fresh actor outputs 0 (ResidualGaussian)
     return out
 
 

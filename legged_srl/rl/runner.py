@@ -32,7 +32,7 @@ def rsl_rl_cfg(train_cfg):
     model = lambda dims: {"class_name": "MLPModel", "hidden_dims": list(dims),  # noqa: E731
                           "activation": pol["activation"], "obs_normalization": True}
     actor = model(pol["actor_hidden_dims"])
-    actor["distribution_cfg"] = {"class_name": "GaussianDistribution", "init_std": pol["init_noise_std"]}
+    actor["distribution_cfg"] = {"class_name": "legged_srl.rl.runner:ResidualGaussian", "init_std": pol["init_noise_std"]}
     return {
         "seed": train_cfg.seed,
         "num_steps_per_env": run["num_steps_per_env"],
@@ -48,6 +48,16 @@ def rsl_rl_cfg(train_cfg):
         "actor": actor,
         "critic": model(pol["critic_hidden_dims"]),
     }
+
+
+class ResidualGaussian(GaussianDistribution):
+    """rsl_rl's Gaussian with the mean's output layer at zero: a fresh policy adds nothing to a_ff, so
+    SRL starts from the SLIP controller (and RL-only from the stand pose), as residual policies do."""
+
+    def init_mlp_weights(self, mlp):
+        last = [m for m in mlp.modules() if isinstance(m, torch.nn.Linear)][-1]
+        torch.nn.init.zeros_(last.weight)
+        torch.nn.init.zeros_(last.bias)
 
 
 def set_learning_rate(alg, schedule, lr):
