@@ -15,7 +15,7 @@ from deploy.runtime import BUNDLE_VERSION, BundleError, SrlRuntime, load_metadat
 from legged_srl import observation as obs_decl
 from legged_srl.envs import task_registry
 from legged_srl.rl.export import export_bundle
-from legged_srl.rl.runner import SrlRunner, rsl_rl_cfg
+from legged_srl.rl.runner import SrlRunner, output_layer, rsl_rl_cfg
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -31,7 +31,7 @@ def make(task, n=4):
     with torch.no_grad():   # a non-trivial normalizer, so the test sees it inside the ONNX file
         actor.obs_normalizer._mean.uniform_(-0.5, 0.5)
         actor.obs_normalizer._std.uniform_(0.5, 2.0)
-        last = [m for m in actor.mlp.modules() if isinstance(m, torch.nn.Linear)][-1]
+        last = output_layer(actor.mlp)
         last.weight.normal_(0.0, 0.1)   # a fresh actor outputs 0 (ResidualGaussian): let the network show
         last.bias.uniform_(-0.1, 0.1)
     return env, actor

@@ -50,12 +50,17 @@ def rsl_rl_cfg(train_cfg):
     }
 
 
+def output_layer(mlp):
+    """The last linear layer of an rsl_rl MLP: the one that makes the action mean."""
+    return [m for m in mlp.modules() if isinstance(m, torch.nn.Linear)][-1]
+
+
 class ResidualGaussian(GaussianDistribution):
     """rsl_rl's Gaussian with the mean's output layer at zero: a fresh policy adds nothing to a_ff, so
     SRL starts from the SLIP controller (and RL-only from the stand pose), as residual policies do."""
 
     def init_mlp_weights(self, mlp):
-        last = [m for m in mlp.modules() if isinstance(m, torch.nn.Linear)][-1]
+        last = output_layer(mlp)
         torch.nn.init.zeros_(last.weight)
         torch.nn.init.zeros_(last.bias)
 
