@@ -156,7 +156,7 @@ def performance(p, args, device):
                        p, "--out" if args.out else "logs")
     try:
         rows, md = performance_table(os.path.join(LOGS_DIR, train_cfg.runner.experiment_name), args.robot,
-                                     args.seeds, args.max_iterations or train_cfg.runner.max_iterations,
+                                     args.seeds, args.max_iterations,
                                      args.num_envs, args.episodes, device, parallel=args.parallel, methods=args.methods)
     except RuntimeError as e:
         p.error(str(e))

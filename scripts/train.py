@@ -19,7 +19,10 @@ from legged_srl import LOGS_DIR
 from legged_srl.cli import ArgumentParser, add_cfg_arg, add_legged_gym_args, apply_overrides, device_of, positive, writable_dir
 from legged_srl.envs import task_registry
 
-CPU_NUM_ENVS = 64  # native MuJoCo on 2 cores: ~4k env steps/s, one PPO iteration in about half a second
+CPU_NUM_ENVS = 64  # native MuJoCo on 2 cores: ~4k env steps/s
+# steps per env of a CPU iteration: 64 x 24 samples per update are too few, PPO's noisy steps walk the
+# Go2 away from its jumps (docs/experiments.md); iteration counts scale so the env steps stay the same
+CPU_STEPS_PER_ENV = 96
 
 
 def parse(argv):
@@ -65,6 +68,7 @@ def main(argv=None):
     if not args.resume and (args.load_run != "-1" or args.checkpoint != -1):
         parser.error("--load_run/--checkpoint pick the checkpoint to continue: add --resume "
                      "(or --init_from BUNDLE to start from an exported policy)")
+    cpu_defaults = False
     try:
         device = device_of(args.device)
         if world > 1 and device != "cpu":
@@ -79,7 +83,11 @@ def main(argv=None):
             apply_preset(env_cfg, train_cfg, args.preset or "default")
             if device == "cpu" and not args.num_envs and (args.preset or "default") == "default":
                 env_cfg.env.num_envs = CPU_NUM_ENVS
-                print(f"CPU run: {CPU_NUM_ENVS} envs (the GPU default is thousands; --num_envs to change)")
+                scale = train_cfg.runner.num_steps_per_env / CPU_STEPS_PER_ENV
+                train_cfg.runner.num_steps_per_env = CPU_STEPS_PER_ENV
+                train_cfg.runner.max_iterations = max(1, round(train_cfg.runner.max_iterations * scale))
+                env_cfg.rewards.late_stage_iteration = round(env_cfg.rewards.late_stage_iteration * scale)
+                cpu_defaults = True
     except ValueError as e:
         parser.error(str(e))
     if args.num_envs:
@@ -101,6 +109,10 @@ def main(argv=None):
     if args.no_domain_rand:
         env_cfg.domain_rand.enabled = False
     apply_overrides(env_cfg, train_cfg, args.cfg, parser)
+    if cpu_defaults:
+        r = train_cfg.runner
+        print(f"CPU run: {env_cfg.env.num_envs} envs x {r.num_steps_per_env} steps per iteration, {r.max_iterations} "
+              "iterations (the GPU default is thousands of envs; --num_envs to change)")
     torch.manual_seed(train_cfg.seed + rank)
 
     log_root = os.path.join(LOGS_DIR, train_cfg.runner.experiment_name)

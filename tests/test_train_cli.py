@@ -167,6 +167,27 @@ def test_corrupt_checkpoint_one_line():
     assert "could not be loaded" in r.stderr.strip().splitlines()[-1]
 
 
+def test_a_cpu_run_takes_longer_rollouts_and_the_user_flags_win():
+    """On the CPU (no --num_envs) an iteration is 64 envs x 96 steps and the late stage starts at the
+    same env steps as the task's 24-step iterations; --cfg and --max_iterations still have the last word."""
+    import yaml
+
+    exp = "test_cpu_defaults"
+    r = run("--task", "go2_jump", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "CPU run: 64 envs x 96 steps per iteration, 1 iterations" in r.stdout
+    with open(os.path.join(runs(exp)[-1], "config.yaml")) as f:
+        cfg = yaml.safe_load(f)
+    assert cfg["env"]["env"]["num_envs"] == 64 and cfg["train"]["runner"]["num_steps_per_env"] == 96
+    assert cfg["env"]["rewards"]["late_stage_iteration"] == 75   # 300 iterations x 24 steps = 75 x 96
+    r = run("--task", "go2_jump", "--max_iterations", "1", "--device", "cpu", "--experiment_name", exp,
+            "--cfg", "runner.num_steps_per_env=24", "--cfg", "rewards.late_stage_iteration=300")
+    assert r.returncode == 0, r.stderr[-2000:]
+    with open(os.path.join(runs(exp)[-1], "config.yaml")) as f:
+        cfg = yaml.safe_load(f)
+    assert cfg["train"]["runner"]["num_steps_per_env"] == 24 and cfg["env"]["rewards"]["late_stage_iteration"] == 300
+
+
 def test_paper_preset_uses_the_papers_tables():
     import yaml
 

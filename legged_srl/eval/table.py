@@ -61,7 +61,7 @@ def train_many(task, jobs, max_iterations, num_envs, device, parallel, log=print
     while pending or running:
         while pending and len(running) < max(1, parallel):
             name, flags, seed = pending.pop(0)
-            log(f"training {task} {name} ({max_iterations} iterations) ...")
+            log(f"training {task} {name} ({max_iterations or 'train.py default'} iterations) ...")
             cmd = train_cmd(task, name, flags, seed, max_iterations, num_envs, device)
             running.append((name, subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                                    env=run_env(device, parallel))))
@@ -85,7 +85,9 @@ def run_env(device, parallel):
 
 def train_cmd(task, name, flags, seed, max_iterations, num_envs, device):
     cmd = [sys.executable, os.path.join(ROOT_DIR, "scripts", "train.py"), "--task", task, "--run_name", name,
-           "--seed", str(seed), "--max_iterations", str(max_iterations), "--headless", *flags]
+           "--seed", str(seed), "--headless", *flags]
+    if max_iterations:   # None: train.py's own (on the CPU scaled to its longer rollouts)
+        cmd += ["--max_iterations", str(max_iterations)]
     if num_envs:
         cmd += ["--num_envs", str(num_envs)]
     if device:
