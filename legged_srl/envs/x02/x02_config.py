@@ -27,6 +27,9 @@ class X02JumpCfg(LeggedRobotCfg):
         # half the SLIP's ground force as stance torques: the controller alone (DR off) lands its
         # jumps from 0.4 to 0.7, falls at 0.3 and 0.8 (docs/experiments.md)
         force_feedforward = 0.5
+        # the legs of the low side lengthen in stance (m per rad of roll): without it a third of the
+        # controller's DR-on falls are sideways (docs/experiments.md)
+        stance_attitude_gain = (0.5, 0.0)
 
     class commands(LeggedRobotCfg.commands):
         jump_distance = (0.2, 0.2)
@@ -41,6 +44,8 @@ class X02JumpCfg(LeggedRobotCfg):
         compress_min = 0.05             # state 0 -> 1 needs at least this compression (m)
         takeoff_extension = 0.01        # state 1 -> 2 at this extension (m): before the knee is straight
         landing_lead_s = 0.1            # foot lands ahead of the CoM by this times v_x (s)
+        # with the roll gain above, Raibert's placement doubles the controller's DR-on success (docs/experiments.md)
+        placement_gain = 0.15
         settle_pos = 0.003
         settle_vel = 0.05
         lean_max = 0.12
