@@ -16,9 +16,10 @@ import math
 import numpy as np
 
 from legged_srl import observation
-from legged_srl.math import quat_to_rpy
+from legged_srl.math import Arrays, quat_to_rpy
 from legged_srl.slip import CosineOscillator, Feedforward, SlipFSM
 from legged_srl.slip.feedforward import legs
+from legged_srl.slip.offsets import JointOffsets
 
 META_KEY = "legged_srl"
 BUNDLE_VERSION = 4   # the metadata format this runtime reads (rl/export.py writes it)
@@ -87,6 +88,9 @@ class SrlRuntime:
             self.ff = self._feedforward(m, seed)
         except (ValueError, KeyError) as e:
             raise BundleError(f"bundle's SLIP/IK parameters are unusable: {e}")
+        window = m.get("offset_window")   # absent in bundles before it: no offsets measured
+        self.offsets = None if window is None else JointOffsets(Arrays("numpy"), self.num, window, m["offset_nominal"])
+        self.steps = np.zeros(self.num)   # control steps since each robot's reset
         self.damping = np.zeros(self.num, dtype=bool)
         self.last_target = np.tile(self.default, (self.num, 1))   # bundle order; the damping mode holds it
         self.has_target = np.zeros(self.num, dtype=bool)          # a valid target since the start
@@ -115,6 +119,11 @@ class SrlRuntime:
         ids = np.arange(self.num) if robot_ids is None else np.asarray(robot_ids)
         self.ff.gen.reset(ids, foot_x=com_x, ground_height=0.0)
         self.damping[ids] = False
+        self.steps[ids] = 0
+        if self.offsets is not None:
+            mask = np.zeros(self.num, dtype=bool)
+            mask[ids] = True
+            self.offsets.reset(mask)
 
     def _inputs(self, **arrays):
         """The inputs as (num_robots, size) float64 arrays; BundleError naming any of the wrong size."""
@@ -169,6 +178,9 @@ class SrlRuntime:
         self.last_obs = obs
         a_fb = np.clip(self.session.run(None, {"obs": obs})[0].astype(np.float64), -1.0, 1.0)
         target = np.clip(a_ff + self.k_b * a_fb, self.lower, self.upper)
+        if self.offsets is not None:
+            target = self.offsets.correct(self.steps, q, target, self.lower, self.upper)
+        self.steps += 1
         measured = np.clip(np.where(np.isfinite(q), q, self.default), self.lower, self.upper)
         hold = np.where(self.has_target[:, None], self.last_target, measured)
         self.last_target = np.where(self.damping[:, None], hold, target)

@@ -10,7 +10,7 @@ from deploy.runtime import BUNDLE_VERSION, META_KEY, load_metadata
 
 from .. import observation
 from ..config import class_to_dict, plain
-from ..sim.model import model_facts
+from ..sim.model import model_facts, nominal_tracking_error
 
 
 
@@ -48,6 +48,10 @@ def bundle_facts(env, task):
         "resync_touchdown": bool(cfg.control.resync_touchdown),
         "force_feedforward": env.ff.force_feedforward,
         "stance_attitude_gain": list(env.ff.attitude_gain),
+        # the joint offsets' window and the model's own error over it at the robot's 1 kHz PD
+        "offset_window": None if env.offsets is None else [env.offsets.start, env.offsets.end],
+        "offset_nominal": None if env.offsets is None else nominal_tracking_error(
+            cfg, env.model, (env.offsets.start, env.offsets.end)).tolist(),
         "jump_distance": [float(v) for v in cfg.commands.jump_distance],
         "observation": observation.declaration(env.num_actions),
         "obs_dim": env.n_obs,

@@ -2,6 +2,7 @@
 
 The model is the one source of joint names and order, PD gains, torque limits and joint ranges;
 everything downstream (the env, the ONNX metadata, the deploy runtime) reads them from here."""
+import copy
 import os
 
 import mujoco
@@ -96,6 +97,40 @@ def model_feedforward(cfg, model, num_envs, backend="torch", device=None, seed=0
     return make_feedforward(cfg, num_envs, backend=backend, device=device, seed=seed, com_shift=com_shift(model, cfg),
                             kp=model.actuator_gainprm[:, 0] if kp is None else kp, centroidal_map=cmap)
 
+
+
+def nominal_tracking_error(cfg, model, window, physics_dt=0.001):
+    """(n_joints,) each joint's mean q - target over the ``window`` (start, end) control steps of the
+    controller alone (no policy) on ``model`` with its PD as it is, DR off, one robot from the default
+    pose: what ``slip.offsets.JointOffsets`` reads as no offset."""
+    from ..math import quat_rotate_inverse, quat_to_rpy
+
+    start, end = (int(v) for v in window)
+    m = copy.copy(model)
+    m.opt.timestep = physics_dt
+    d = mujoco.MjData(m)
+    d.qpos[:] = default_qpos(m, cfg)
+    mujoco.mj_forward(m, d)
+    qadr, _ = joint_qpos_adr(m)
+    facts = model_facts(m, cfg)
+    ff = model_feedforward(cfg, m, 1, backend="numpy", kp=facts["kp"])
+    ff.gen.reset(np.array([0]), foot_x=d.sensor("com_pos").data[:1].copy(), ground_height=0.0)
+    err, last = np.zeros(m.nu), None
+    for k in range(end):
+        quat = d.qpos[None, 3:7].copy()
+        if hasattr(ff.gen, "robot_vx"):
+            ff.gen.robot_vx = quat_rotate_inverse(quat, d.qvel[None, 0:3].copy())[:, 0]
+        roll, pitch, _ = quat_to_rpy(quat)
+        ff.attitude = np.stack([roll, pitch], -1)
+        if last is not None and k >= start:
+            err += d.qpos[qadr] - last
+        _, a_ff = ff.step(float(cfg.control.control_dt))
+        a_ff = a_ff[0] if cfg.control.feedforward != "none" else np.asarray(facts["default_joint_pos"])
+        last = np.clip(a_ff, facts["joint_lower"], facts["joint_upper"])
+        d.ctrl[:] = last
+        for _ in range(int(round(float(cfg.control.control_dt) / physics_dt))):
+            mujoco.mj_step(m, d)
+    return err / (end - start)
 
 def set_pd_gains(model, facts):
     """Write kp, kd and torque limits (``model_facts`` layout, matched by joint name) into the

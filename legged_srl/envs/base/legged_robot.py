@@ -25,8 +25,10 @@ from ...math import Arrays, quat_rotate_inverse, quat_to_rpy
 from ...sim import default_qpos, load_model
 from ...sim.domain_rand import DomainRandomizer
 from ...sim.factory import make_sim
-from ...sim.model import foot_contact_heights, joint_qpos_adr, model_facts, model_feedforward, set_pd_gains
+from ...sim.model import (foot_contact_heights, joint_qpos_adr, model_facts, model_feedforward, nominal_tracking_error,
+                          set_pd_gains)
 from ...slip.fsm import STATES
+from ...slip.offsets import JointOffsets
 from ...slip.terrain import ground_height, landing_height, on_box
 from .box_curriculum import BoxCurriculum
 from .episode_log import EpisodeLog
@@ -71,6 +73,9 @@ class LeggedRobot(VecEnv):
         self.dr = DomainRandomizer(cfg.domain_rand, self.sim, self.model.body(cfg.asset.base_body).id, self.dt, seed,
                                    rest_target=self.default_joint_pos)
         self.arr = Arrays("torch", dev)
+        window = cfg.control.offset_window
+        self.offsets = None if window is None else JointOffsets(
+            self.arr, n, window, nominal_tracking_error(cfg, self.model, window, float(cfg.sim.dt)))
         self.jump = JumpTracker(n, self.arr)
         self.box = None if cfg.terrain.box_front_x is None else BoxCurriculum(cfg.terrain, self.model, self.sim,
                                                                               self.ff.gen, self.dt)
@@ -113,7 +118,7 @@ class LeggedRobot(VecEnv):
 
     def _captured_owners(self):
         """The objects whose tensor attributes the captured step reads and replaces."""
-        return [o for o in (self, self.ff, self.ff.gen, self.dr, self.jump, self.box) if o is not None]
+        return [o for o in (self, self.ff, self.ff.gen, self.dr, self.jump, self.box, self.offsets) if o is not None]
 
     # ------------------------------------------------------------------ config
     def _k_b_deg(self, joint):
@@ -210,6 +215,8 @@ class LeggedRobot(VecEnv):
         self.targets, a_ff = self.ff.step(self.dt)
         self.a_ff = a_ff if self.use_feedforward else self.default_joint_pos.expand_as(a_ff)
         target = torch.clamp(self.a_ff + self.k_b * a_fb, self.joint_lower, self.joint_upper)
+        if self.offsets is not None:
+            target = self.offsets.correct(self.episode_steps, self.q, target, self.joint_lower, self.joint_upper)
         self.sim.set_ctrl(self.dr.delayed(target))   # the action latency row of the DR
         self.sim.step()
         self.episode_length_buf += 1
@@ -282,6 +289,8 @@ class LeggedRobot(VecEnv):
         offset = torch.stack([com[:, 0] - self.targets.com_pos[:, 0], com[:, 2] - self.targets.com_pos[:, 1]], -1)
         self.slip_offset = torch.where(mask[:, None], offset, self.slip_offset)
         self.jump.reset(mask, com[:, 0])
+        if self.offsets is not None:
+            self.offsets.reset(mask)
         self.episode_length_buf.masked_fill_(mask, 0)
         self.episode_steps.masked_fill_(mask, 0)
         self.cycle_yaw.masked_fill_(mask, 0.0)
@@ -295,6 +304,9 @@ class LeggedRobot(VecEnv):
         values and every world, which is reset."""
         set_pd_gains(self.model, facts)
         self.ff.use_kp(model_facts(self.model, self.cfg)["kp"])   # its tau / kp offset is for the PD that applies it
+        if self.offsets is not None:   # the PD's own sag is another
+            window = (self.offsets.start, self.offsets.end)
+            self.offsets.set_nominal(nominal_tracking_error(self.cfg, self.model, window, float(self.cfg.sim.dt)))
         for name in ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange"):
             self.dr.nom[name].copy_(self.sim.nominal(name))   # in place: a captured step reads these
         self.reset_idx(torch.arange(self.num_envs, device=self.device))

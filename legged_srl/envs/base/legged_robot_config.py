@@ -29,6 +29,7 @@ class LeggedRobotCfg(BaseConfig):
         resync_touchdown = True         # the SLIP's flight ends when the robot lands (DESIGN §3)
         force_feedforward = 0.0         # share of the SLIP's ground force the stance legs push with (slip/feedforward.py)
         stance_attitude_gain = (0.0, 0.0)  # m of leg length per rad of roll, pitch in stance (slip/feedforward.py)
+        offset_window = None            # (start, end) control steps after a reset where the joints' offsets are measured (slip/offsets.py)
 
     class commands:
         jump_distance = (0.2, 0.2)      # m per jump, U[lo, hi] sampled at each jump

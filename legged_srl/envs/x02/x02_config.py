@@ -30,6 +30,9 @@ class X02JumpCfg(LeggedRobotCfg):
         # the legs of the low side lengthen in stance (m per rad of roll): without it a third of the
         # controller's DR-on falls are sideways (docs/experiments.md)
         stance_attitude_gain = (0.5, 0.0)
+        # the joints' offsets from their tracking error in the first lean (the X02's encoders read the
+        # joint): DR on, the controller alone lands 0.32 of its trials against 0.21 (docs/experiments.md)
+        offset_window = (5, 25)
 
     class commands(LeggedRobotCfg.commands):
         jump_distance = (0.2, 0.2)
