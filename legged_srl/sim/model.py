@@ -98,7 +98,6 @@ def model_feedforward(cfg, model, num_envs, backend="torch", device=None, seed=0
                             kp=model.actuator_gainprm[:, 0] if kp is None else kp, centroidal_map=cmap)
 
 
-
 def nominal_tracking_error(cfg, model, window, physics_dt=0.001):
     """(n_joints,) each joint's mean q - target over the ``window`` (start, end) control steps of the
     controller alone (no policy) on ``model`` with its PD as it is, DR off, one robot from the default
@@ -131,6 +130,7 @@ def nominal_tracking_error(cfg, model, window, physics_dt=0.001):
         for _ in range(int(round(float(cfg.control.control_dt) / physics_dt))):
             mujoco.mj_step(m, d)
     return err / (end - start)
+
 
 def set_pd_gains(model, facts):
     """Write kp, kd and torque limits (``model_facts`` layout, matched by joint name) into the
