@@ -101,10 +101,11 @@ def model_feedforward(cfg, model, num_envs, backend="torch", device=None, seed=0
 def nominal_tracking_error(cfg, model, window, physics_dt=0.001):
     """(n_joints,) each joint's mean q - target over the ``window`` (start, end) control steps of the
     controller alone (no policy) on ``model`` with its PD as it is, DR off, one robot from the default
-    pose: what ``slip.offsets.JointOffsets`` reads as no offset."""
-    from ..math import quat_rotate_inverse, quat_to_rpy
+    pose: what ``slip.offsets.JointOffsets`` reads as no offset (the estimator itself reads it here)."""
+    from ..math import Arrays, quat_rotate_inverse, quat_to_rpy
+    from ..slip.offsets import JointOffsets
 
-    start, end = (int(v) for v in window)
+    dt = float(cfg.control.control_dt)
     m = copy.copy(model)
     m.opt.timestep = physics_dt
     d = mujoco.MjData(m)
@@ -112,24 +113,22 @@ def nominal_tracking_error(cfg, model, window, physics_dt=0.001):
     mujoco.mj_forward(m, d)
     qadr, _ = joint_qpos_adr(m)
     facts = model_facts(m, cfg)
+    lower, upper = np.asarray(facts["joint_lower"]), np.asarray(facts["joint_upper"])
     ff = model_feedforward(cfg, m, 1, backend="numpy", kp=facts["kp"])
     ff.gen.reset(np.array([0]), foot_x=d.sensor("com_pos").data[:1].copy(), ground_height=0.0)
-    err, last = np.zeros(m.nu), None
-    for k in range(end):
+    est = JointOffsets(Arrays("numpy"), 1, window, np.zeros(m.nu))
+    for k in range(est.end + 1):   # the read at step end is the window's mean
         quat = d.qpos[None, 3:7].copy()
         if hasattr(ff.gen, "robot_vx"):
             ff.gen.robot_vx = quat_rotate_inverse(quat, d.qvel[None, 0:3].copy())[:, 0]
         roll, pitch, _ = quat_to_rpy(quat)
         ff.attitude = np.stack([roll, pitch], -1)
-        if last is not None and k >= start:
-            err += d.qpos[qadr] - last
-        _, a_ff = ff.step(float(cfg.control.control_dt))
-        a_ff = a_ff[0] if cfg.control.feedforward != "none" else np.asarray(facts["default_joint_pos"])
-        last = np.clip(a_ff, facts["joint_lower"], facts["joint_upper"])
-        d.ctrl[:] = last
-        for _ in range(int(round(float(cfg.control.control_dt) / physics_dt))):
+        _, a_ff = ff.step(dt)
+        a_ff = a_ff if cfg.control.feedforward != "none" else np.asarray(facts["default_joint_pos"])[None]
+        d.ctrl[:] = est.correct(np.array([float(k)]), d.qpos[None, qadr], np.clip(a_ff, lower, upper), lower, upper)[0]
+        for _ in range(int(round(dt / physics_dt))):
             mujoco.mj_step(m, d)
-    return err / (end - start)
+    return est.offset[0]
 
 
 def set_pd_gains(model, facts):

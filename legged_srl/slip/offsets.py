@@ -46,4 +46,3 @@ class JointOffsets:
         self.offset = xp.where(done, self.sum / (self.end - self.start) - self.nominal[None], self.offset)
         self.last = xp.clip(target - self.offset, lower, upper)
         return self.last
-
