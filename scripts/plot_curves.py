@@ -24,7 +24,7 @@ def main(argv=None):
                    help="one method's run(s); repeat to compare methods")
     p.add_argument("--out", default="curves.png")
     args = p.parse_args(argv)
-    groups = [(os.path.basename(args.runs[-1]), args.runs)] if args.runs else []
+    groups = [(os.path.basename(os.path.normpath(args.runs[-1])), args.runs)] if args.runs else []
     for item in args.label:
         if "=" not in item:
             p.error(f"--label {item!r}: expected NAME=DIR[,DIR...]")

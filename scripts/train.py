@@ -38,7 +38,7 @@ def parse(argv):
     p.add_argument("--init_from", metavar="BUNDLE",
                    help="start the actor from a deploy bundle's policy (e.g. deploy/policies/x02_jump) to fine-tune it; "
                         "the critic starts fresh; the exploration std is the bundle's where it carries one, else "
-                        "policy.init_noise_std (0.2: set about 0.05 for the shipped bundles)")
+                        "policy.init_noise_std")
     p.add_argument("--critic_warmup", type=positive(int, zero=True), default=100, metavar="N",
                    help="with --init_from: the first N PPO updates train the fresh critic alone (the actor put back after "
                         "each), at a fixed learning rate of 1e-3; then the run's schedule applies (the adaptive one "

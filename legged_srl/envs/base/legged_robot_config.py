@@ -141,7 +141,7 @@ class LeggedRobotCfgPPO(BaseConfig):
         actor_hidden_dims = [512, 256, 128]
         critic_hidden_dims = [512, 256, 128]
         activation = "elu"
-        init_noise_std = 0.2             # x k_b: exploration near the SLIP feedforward (0.5 learned to stand on CPU)
+        init_noise_std = 0.05            # x k_b: at 0.2 the controller alone falls in half of the training worlds
 
     class algorithm:
         value_loss_coef = 1.0

@@ -55,8 +55,8 @@ class Go2JumpCfg(LeggedRobotCfg):
 
     class rewards(LeggedRobotCfg.rewards):
         k_p, k_y, k_r = 0.02, 2.0, 0.02  # paper: quadruped
-        # velocity weight 2 in both stages (paper: 0.5 / 1): with the paper's the Go2 hops 0.06 m (docs/experiments.md)
-        weights = {**LeggedRobotCfg.rewards.weights, "velocity": (2.0, 2.0)}
+        # the paper's weights with the total unclipped: clipped at 0 the Go2's hops flatten (docs/experiments.md)
+        only_positive_rewards = False
         # FL vs FR and RL vs RR, hip abduction mirrored
         sync_pairs = [(f"{a}_{j}", f"{b}_{j}", -1.0 if j == "hip" else 1.0)
                       for a, b in (("FL", "FR"), ("RL", "RR")) for j in LEG_JOINTS]
