@@ -41,6 +41,22 @@ def test_an_offset_is_measured_in_its_window_and_taken_out_after(backend):
     assert np.allclose(_np(est.offset)[0], 0) and np.allclose(_np(est.offset)[1:], off[1:], atol=1e-5)
 
 
+@pytest.mark.parametrize("backend", ["numpy", "torch"])
+def test_a_bad_reading_in_the_window_is_skipped_and_a_reset_clears_it(backend):
+    """A non-finite encoder sample counts for nothing; a robot whose every sample was bad keeps 0."""
+    arr = Arrays(backend)
+    est = JointOffsets(arr, 2, (1, 4), np.zeros(2))
+    lo, hi = arr.asarray(np.full(2, -1.0)), arr.asarray(np.full(2, 1.0))
+    target = arr.asarray(np.zeros((2, 2)))
+    for k, first in enumerate([0.0, 0.03, np.nan, 0.03, 0.0]):   # step 2: robot 0's joint 0 reads nan
+        q = arr.asarray(np.array([[first, 0.01], [np.inf, np.inf]]))
+        a = est.correct(arr.asarray(np.full(2, float(k))), q, target, lo, hi)
+    assert np.allclose(_np(est.offset), [[0.03, 0.01], [0.0, 0.0]], atol=1e-9)
+    assert np.allclose(_np(a)[0], [-0.03, -0.01], atol=1e-9) and np.isfinite(_np(a)).all()
+    est.reset(np.array([True, True]) if backend == "numpy" else torch.tensor([True, True]))
+    assert np.isfinite(_np(est.sum)).all() and not _np(est.count).any()
+
+
 def test_offsets_same_on_numpy_and_torch():
     rng = np.random.default_rng(1)
     off, sag = rng.uniform(-0.05, 0.05, (2, 5)), rng.uniform(-0.02, 0.02, 5)

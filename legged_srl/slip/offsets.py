@@ -23,6 +23,7 @@ class JointOffsets:
         self.nominal = arr.asarray(np.asarray(nominal, dtype=np.float64)) + 0   # its own copy: set_nominal writes it
         shape = (int(num), len(nominal))
         self.sum, self.offset = arr.zeros(*shape), arr.zeros(*shape)
+        self.count = arr.zeros(*shape)   # finite readings summed: a bad encoder sample is skipped
         self.last = arr.zeros(*shape)   # the targets applied at the last step
 
     def set_nominal(self, nominal):
@@ -33,16 +34,19 @@ class JointOffsets:
         """Forget the estimate of the masked robots ((N,) bool): they measure again after their reset."""
         xp = namespace(self.sum)
         m = mask[:, None]
-        self.sum = xp.where(m, 0 * self.sum, self.sum)
-        self.offset = xp.where(m, 0 * self.offset, self.offset)
+        self.sum = xp.where(m, xp.zeros_like(self.sum), self.sum)
+        self.count = xp.where(m, xp.zeros_like(self.count), self.count)
+        self.offset = xp.where(m, xp.zeros_like(self.offset), self.offset)
 
     def correct(self, step, q, target, lower, upper):
         """The targets to apply at control step ``step`` ((N,) steps since each robot's reset): ``target``
         less the offsets measured so far, within [lower, upper]; q: (N, n_joints) the joints now."""
         xp = namespace(target)
-        window = ((step >= self.start) & (step < self.end))[:, None]
-        self.sum = self.sum + xp.where(window, q - self.last, 0 * q)
-        done = (step == self.end)[:, None]
-        self.offset = xp.where(done, self.sum / (self.end - self.start) - self.nominal[None], self.offset)
+        valid = ((step >= self.start) & (step < self.end))[:, None] & xp.isfinite(q)
+        self.sum = self.sum + xp.where(valid, q - self.last, xp.zeros_like(q))
+        self.count = self.count + valid
+        done = ((step == self.end)[:, None]) & (self.count > 0)
+        mean = self.sum / xp.where(self.count > 0, self.count, xp.ones_like(self.count))
+        self.offset = xp.where(done, mean - self.nominal[None], self.offset)
         self.last = xp.clip(target - self.offset, lower, upper)
         return self.last
