@@ -5,6 +5,7 @@
     python scripts/sim2sim.py --task go2_jump --no_domain_rand --json out.json
     python scripts/sim2sim.py --task go2_jump --joint_damping 2.0 --latency_ms 10   # conditions outside training
     python scripts/sim2sim.py --task go2_jump --slip_only --episodes 200   # the SLIP controller alone, no policy
+    python scripts/sim2sim.py --task x02_jump --slip_only --cfg slip.placement_gain=0.2   # ... with a controller value changed
 
 Physics at 1 kHz (float64, PD inside), policy at 100 Hz, 10 s episodes, domain randomization on
 unless --no_domain_rand. Exit code 2 with a one-line reason when the bundle does not fit the robot.
@@ -15,7 +16,7 @@ import os
 import sys
 import tempfile
 
-from legged_srl.cli import ArgumentParser, positive, writable_file
+from legged_srl.cli import ArgumentParser, add_cfg_arg, apply_overrides, positive, writable_file
 from legged_srl.envs import task_registry
 
 
@@ -52,6 +53,9 @@ def main(argv=None):
     p.add_argument("--model", metavar="MJCF", help="run on another MJCF of the robot (your own description): joints J or "
                    "J_joint by the bundle's names, its actuators replaced by the bundle's PD, feet and sensors added "
                    "where it has none")
+    add_cfg_arg(p, help="with --slip_only: override a task config value for the controller and the simulation, as in "
+                        "train.py (e.g. slip.placement_gain=0.2 or domain_rand.kd_scale=[1,1]); a trained bundle "
+                        "carries its own controller")
     stress = p.add_argument_group("conditions outside training (on top of the DR, which they need on)")
     stress.add_argument("--joint_damping", type=per_joint, metavar="V|xS", help="joint damping, N m s/rad")
     stress.add_argument("--joint_frictionloss", type=per_joint, metavar="V|xS", help="joint dry friction, N m")
@@ -70,7 +74,10 @@ def main(argv=None):
                             args.push_vel, args.push_interval, args.ground_friction, args.mass_scale, args.joint_noise)
     if args.no_domain_rand and conditions.title():
         p.error(f"{conditions.title()}: these set rows of the domain randomization; drop --no_domain_rand")
-    env_cfg, _ = task_registry.get_cfgs(args.task, p)
+    env_cfg, train_cfg = task_registry.get_cfgs(args.task, p)
+    if args.cfg and not (args.slip_only and not args.bundle):
+        p.error("--cfg needs --slip_only without --bundle: a trained bundle runs the controller it was exported with")
+    apply_overrides(env_cfg, train_cfg, args.cfg, p)
     if args.json:
         writable_file(args.json, p, "--json")
     bundle = args.bundle or os.path.join(POLICIES_DIR, args.task)
@@ -82,7 +89,7 @@ def main(argv=None):
         if args.slip_only and not args.bundle:   # this version's controller: a bundle of the task's config
             from legged_srl.eval.table import zero_policy_bundle
 
-            bundle = zero_policy_bundle(args.task, tempfile.mkdtemp(prefix="slip_only_"))
+            bundle = zero_policy_bundle(args.task, tempfile.mkdtemp(prefix="slip_only_"), cfgs=(env_cfg, train_cfg))
         runtime = open_runtime(bundle, env_cfg, args.episodes, args.seed)
         if args.slip_only:
             runtime.k_b = 0 * runtime.k_b
@@ -99,12 +106,14 @@ def main(argv=None):
     noise += f", {conditions.title()}" if conditions.title() else ""
     model = f", model {args.model}" if args.model else ""
     model += ", SLIP controller alone (k_b = 0)" if args.slip_only else ""
+    model += "".join(f", {item}" for item in args.cfg)
     print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s ({s['trials']:.0f} trials), plain MuJoCo "
                    f"{round(1.0 / args.physics_dt)} Hz{model}, DR {dr}{noise}"))
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand,
-                       "obs_noise": args.obs_noise, "conditions": vars(conditions), "model": args.model, "summary": s,
+                       "obs_noise": args.obs_noise, "conditions": vars(conditions), "model": args.model, "cfg": args.cfg,
+                       "summary": s,
                        "episodes": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in m.items()
                                     if not isinstance(v, dict)}}, f, indent=1)
     return 0

@@ -532,6 +532,28 @@ def test_the_slip_controller_alone_jumps_the_x02(tmp_path, capsys):
     assert 0.15 < s["jump_distance_achieved"] < 0.25, s   # for the 0.2 m command
 
 
+def test_sim2sim_runs_the_controller_alone_with_cfg_overrides(tmp_path, capsys):
+    """--slip_only --cfg: the zero-policy bundle is exported from the overridden config (the task's own
+    stays as it was); --cfg with a trained bundle is a one-line error."""
+    import json
+    import os
+
+    from deploy.runtime import load_metadata
+    from legged_srl.envs import task_registry
+
+    out = tmp_path / "slip_only.json"
+    assert script("sim2sim").main(["--task", "go2_jump", "--slip_only", "--episodes", "1", "--seconds", "1",
+                                   "--no_domain_rand", "--cfg", "control.force_feedforward=0.3", "--json", str(out)]) == 0
+    assert "control.force_feedforward=0.3" in capsys.readouterr().out
+    run = json.load(open(out))
+    assert run["cfg"] == ["control.force_feedforward=0.3"]
+    assert load_metadata(os.path.join(run["bundle"], "policy.onnx"))["force_feedforward"] == pytest.approx(0.3)
+    assert task_registry.get_cfgs("go2_jump")[0].control.force_feedforward == pytest.approx(0.8)
+    with pytest.raises(SystemExit) as e:
+        script("sim2sim").main(["--task", "go2_jump", "--cfg", "slip.placement_gain=0.2"])
+    assert e.value.code == 2 and "--cfg needs --slip_only" in capsys.readouterr().err
+
+
 def test_the_centroidal_plan_pitches_the_trunk_over_level_soles():
     """The X02's feedforward: pitch and base offset from the fitted map, the feet seen from the planned
     base, the ankles keeping the soles level in the world; torch (env) and numpy (runtime) agree."""

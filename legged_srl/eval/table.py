@@ -135,13 +135,16 @@ def run_steps(run_dir):
     return steps(first), steps(jumping), (it[-1] + 1) * per_iter if it else 0
 
 
-def zero_policy_bundle(task, out, device="cpu"):
-    """A bundle whose policy always outputs 0: the SLIP feedforward alone (k_b = 0 in effect)."""
+def zero_policy_bundle(task, out, device="cpu", cfgs=None):
+    """A bundle whose policy always outputs 0: the SLIP feedforward alone (k_b = 0 in effect);
+    cfgs: (env_cfg, train_cfg) to export instead of the task's own (not modified)."""
+    import copy
+
     from ..envs import task_registry
     from ..rl.export import export_bundle
     from ..rl.runner import SrlRunner, rsl_rl_cfg
 
-    env_cfg, train_cfg = task_registry.get_cfgs(task)
+    env_cfg, train_cfg = copy.deepcopy(cfgs) if cfgs else task_registry.get_cfgs(task)
     env_cfg.env.num_envs = 1
     env = task_registry.make_env(task, env_cfg, sim_backend="mujoco", sim_device=device)
     runner = SrlRunner(env, rsl_rl_cfg(train_cfg), log_dir=None, device=device)
