@@ -4,6 +4,7 @@
     python scripts/sim2sim.py --task x02_jump --bundle logs/x02_jump/RUN/exported --episodes 200
     python scripts/sim2sim.py --task go2_jump --no_domain_rand --json out.json
     python scripts/sim2sim.py --task go2_jump --joint_damping 2.0 --latency_ms 10   # conditions outside training
+    python scripts/sim2sim.py --task go2_jump --robustness --episodes 50   # nominal, damping, friction, 10 and 20 ms: one table
     python scripts/sim2sim.py --task go2_jump --slip_only --episodes 200   # the SLIP controller alone, no policy
     python scripts/sim2sim.py --task x02_jump --slip_only --cfg slip.placement_gain=0.2   # ... with a controller value changed
 
@@ -12,6 +13,7 @@ unless --no_domain_rand. Exit code 2 with a one-line reason when the bundle does
 """
 import argparse
 import json
+import math
 import os
 import sys
 import tempfile
@@ -57,6 +59,9 @@ def main(argv=None):
                         "train.py (e.g. slip.placement_gain=0.2 or domain_rand.kd_scale=[1,1]); a trained bundle "
                         "carries its own controller")
     stress = p.add_argument_group("conditions outside training (on top of the DR, which they need on)")
+    stress.add_argument("--robustness", action="store_true",
+                        help="run as trained and under joint damping 2.0, friction loss 0.3, 10 and 20 ms of latency, "
+                             "one at a time: one table")
     stress.add_argument("--joint_damping", type=per_joint, metavar="V|xS", help="joint damping, N m s/rad")
     stress.add_argument("--joint_frictionloss", type=per_joint, metavar="V|xS", help="joint dry friction, N m")
     stress.add_argument("--joint_armature", type=per_joint, metavar="V|xS", help="rotor armature, kg m^2")
@@ -72,8 +77,11 @@ def main(argv=None):
 
     conditions = Conditions(args.joint_damping, args.joint_frictionloss, args.joint_armature, args.latency_ms,
                             args.push_vel, args.push_interval, args.ground_friction, args.mass_scale, args.joint_noise)
-    if args.no_domain_rand and conditions.title():
-        p.error(f"{conditions.title()}: these set rows of the domain randomization; drop --no_domain_rand")
+    if args.no_domain_rand and (conditions.title() or args.robustness):
+        what = conditions.title() or "--robustness"
+        p.error(f"{what}: these set rows of the domain randomization; drop --no_domain_rand")
+    if args.robustness and conditions.title():
+        p.error(f"--robustness runs its own conditions; drop {conditions.title()}")
     env_cfg, train_cfg = task_registry.get_cfgs(args.task, p)
     if args.cfg and not (args.slip_only and not args.bundle):
         p.error("--cfg needs --slip_only without --bundle: a trained bundle runs the controller it was exported with")
@@ -83,21 +91,27 @@ def main(argv=None):
     bundle = args.bundle or os.path.join(POLICIES_DIR, args.task)
 
     from legged_srl.eval.metrics import summarize, table
-    from legged_srl.eval.sim2sim import open_runtime, run_sim2sim
+    from legged_srl.eval.sim2sim import ROBUSTNESS_CONDITIONS, open_runtime, run_sim2sim
+
+    def rollout(conditions, note=False):
+        runtime = open_runtime(bundle, env_cfg, args.episodes, args.seed)
+        if args.slip_only:
+            runtime.k_b = 0 * runtime.k_b
+        runtime.obs_noise_level = args.obs_noise
+        if note and runtime.meta["task"] != args.task:
+            print(f"note: bundle was trained on {runtime.meta['task']!r}, running it on {args.task!r}")
+        return run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed,
+                           physics_dt=args.physics_dt, conditions=conditions, model_path=args.model)[0]
 
     try:   # BundleError: a bundle that does not fit the robot; ValueError: a physics step that does not fit
         if args.slip_only and not args.bundle:   # this version's controller: a bundle of the task's config
             from legged_srl.eval.table import zero_policy_bundle
 
             bundle = zero_policy_bundle(args.task, tempfile.mkdtemp(prefix="slip_only_"), cfgs=(env_cfg, train_cfg))
-        runtime = open_runtime(bundle, env_cfg, args.episodes, args.seed)
-        if args.slip_only:
-            runtime.k_b = 0 * runtime.k_b
-        runtime.obs_noise_level = args.obs_noise
-        if runtime.meta["task"] != args.task:
-            print(f"note: bundle was trained on {runtime.meta['task']!r}, running it on {args.task!r}")
-        m, _ = run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed,
-                           physics_dt=args.physics_dt, conditions=conditions, model_path=args.model)
+        if args.robustness:
+            return robustness(args, bundle, [(name, summarize(rollout(c, note=not k)))
+                                             for k, (name, c) in enumerate(ROBUSTNESS_CONDITIONS)])
+        m = rollout(conditions, note=True)
     except ValueError as e:
         p.error(str(e))
     s = summarize(m)
@@ -116,6 +130,27 @@ def main(argv=None):
                        "summary": s,
                        "episodes": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in m.items()
                                     if not isinstance(v, dict)}}, f, indent=1)
+    return 0
+
+
+def robustness(args, bundle, rows):
+    """Print (and write with --json) the --robustness table: one row per condition."""
+    cols = [("success", "success", "{:.3f}"), ("survival", "survival", "{:.3f}"), ("jumps / episode", "jumps", "{:.2f}"),
+            ("jump height (m)", "jump_height", "{:.3f}"), ("distance per jump (m)", "jump_distance_achieved", "{:.3f}"),
+            ("velocity error (%)", "vel_track_err_pct", "{:+.1f}"), ("steps at the torque limit", "torque_at_limit", "{:.3f}")]
+    what = ", SLIP controller alone (k_b = 0)" if args.slip_only else ""
+    what += "".join(f", {item}" for item in args.cfg)
+    print(f"{args.task}: {args.episodes} episodes x {args.seconds:g} s per condition, plain MuJoCo "
+          f"{round(1.0 / args.physics_dt)} Hz, DR on{what}; command {rows[0][1]['jump_distance_commanded']:.3f} m per jump")
+    print("| condition | " + " | ".join(c[0] for c in cols) + " |")
+    print("|---" * (len(cols) + 1) + "|")
+    for name, s in rows:
+        print(f"| {name} | " + " | ".join(fmt.format(s[key]) if math.isfinite(s[key]) else "n/a" for _, key, fmt in cols) + " |")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"task": args.task, "bundle": bundle, "cfg": args.cfg, "episodes": args.episodes,
+                       "robustness": {name: {k: v for k, v in s.items() if not isinstance(v, (dict, list))}
+                                      for name, s in rows}}, f, indent=1)
     return 0
 
 

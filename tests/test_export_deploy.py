@@ -399,6 +399,24 @@ def test_sim2sim_runs_under_conditions_and_says_which(tmp_path):
     assert r.returncode == 2 and "drop --no_domain_rand" in r.stderr and "Traceback" not in r.stderr
 
 
+def test_sim2sim_robustness_runs_each_condition_and_latency_shows(tmp_path):
+    """--robustness: one row per condition; the shipped Go2 bundle at 20 ms of latency sits at its
+    torque limit far more often than as trained (its targets oscillate)."""
+    out = tmp_path / "r.json"
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "go2_jump", "--robustness",
+                        "--episodes", "2", "--seconds", "1.5", "--json", str(out)],
+                       capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-1500:]
+    rows = json.loads(out.read_text())["robustness"]
+    assert list(rows) == ["as trained", "joint damping 2.0 N m s/rad", "joint friction loss 0.3 N m",
+                          "action latency 10 ms", "action latency 20 ms"]
+    assert all(f"| {name} |" in r.stdout for name in rows)
+    assert rows["action latency 20 ms"]["torque_at_limit"] > rows["as trained"]["torque_at_limit"] + 0.1, rows
+    r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "go2_jump", "--robustness",
+                        "--latency_ms", "10"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 2 and "--robustness runs its own conditions" in r.stderr and "Traceback" not in r.stderr
+
+
 def test_sim2sim_on_another_mjcf_of_the_robot_gives_our_models_metrics(tmp_path):
     """--model: a copy of our Go2 whose actuators are torque motors under other names, with no
     sensors and no foot sites, and whose joints carry the J_joint names: sim2sim rebuilds it (position

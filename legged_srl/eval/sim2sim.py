@@ -76,6 +76,15 @@ class Conditions:
                          f"{labels[k][0]} {v} the model's" for k, v in vars(self).items() if v not in (None, 0.0))
 
 
+# sim2sim --robustness: a real actuator's damping and dry friction (MuJoCo Menagerie's Go2: damping 2,
+# friction loss 0.2) and a real control loop's latency, one at a time on top of the DR
+ROBUSTNESS_CONDITIONS = [("as trained", Conditions()),
+                         ("joint damping 2.0 N m s/rad", Conditions(joint_damping=2.0)),
+                         ("joint friction loss 0.3 N m", Conditions(joint_frictionloss=0.3)),
+                         ("action latency 10 ms", Conditions(latency_ms=10.0)),
+                         ("action latency 20 ms", Conditions(latency_ms=20.0))]
+
+
 def open_runtime(bundle, cfg, num_robots, seed=0):
     """The deploy runtime for a bundle on this task's model: the bundle present, robot and joints
     checked (BundleError)."""
