@@ -103,26 +103,27 @@ def main(argv=None):
         return run_sim2sim(runtime, env_cfg, args.episodes, args.seconds, not args.no_domain_rand, args.seed,
                            physics_dt=args.physics_dt, conditions=conditions, model_path=args.model)[0]
 
+    # what runs, for the table's title: the model, the controller alone and its overrides, observation noise
+    setup = f", model {args.model}" if args.model else ""
+    setup += ", SLIP controller alone (k_b = 0)" if args.slip_only else ""
+    setup += "".join(f", {item}" for item in args.cfg)
+    obs = f", obs noise x{args.obs_noise:g}" if args.obs_noise else ""
     try:   # BundleError: a bundle that does not fit the robot; ValueError: a physics step that does not fit
         if args.slip_only and not args.bundle:   # this version's controller: a bundle of the task's config
             from legged_srl.eval.table import zero_policy_bundle
 
             bundle = zero_policy_bundle(args.task, tempfile.mkdtemp(prefix="slip_only_"), cfgs=(env_cfg, train_cfg))
         if args.robustness:
-            return robustness(args, bundle, [(name, summarize(rollout(c, note=not k)))
+            return robustness(args, bundle, setup + ", DR on" + obs, [(name, summarize(rollout(c, note=not k)))
                                              for k, (name, c) in enumerate(ROBUSTNESS_CONDITIONS)])
         m = rollout(conditions, note=True)
     except ValueError as e:
         p.error(str(e))
     s = summarize(m)
     dr = "off" if args.no_domain_rand else "on"
-    noise = f", obs noise x{args.obs_noise:g}" if args.obs_noise else ""
-    noise += f", {conditions.title()}" if conditions.title() else ""
-    model = f", model {args.model}" if args.model else ""
-    model += ", SLIP controller alone (k_b = 0)" if args.slip_only else ""
-    model += "".join(f", {item}" for item in args.cfg)
+    noise = obs + (f", {conditions.title()}" if conditions.title() else "")
     print(table(s, f"{args.task}: {args.episodes} episodes x {args.seconds:g} s ({s['trials']:.0f} trials), plain MuJoCo "
-                   f"{round(1.0 / args.physics_dt)} Hz{model}, DR {dr}{noise}"))
+                   f"{round(1.0 / args.physics_dt)} Hz{setup}, DR {dr}{noise}"))
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"task": args.task, "bundle": bundle, "domain_rand": not args.no_domain_rand,
@@ -133,15 +134,14 @@ def main(argv=None):
     return 0
 
 
-def robustness(args, bundle, rows):
-    """Print (and write with --json) the --robustness table: one row per condition."""
+def robustness(args, bundle, setup, rows):
+    """Print (and write with --json) the --robustness table: one row per condition; setup: the title's
+    account of what runs (main's, as for the one-condition table)."""
     cols = [("success", "success", "{:.3f}"), ("survival", "survival", "{:.3f}"), ("jumps / episode", "jumps", "{:.2f}"),
             ("jump height (m)", "jump_height", "{:.3f}"), ("distance per jump (m)", "jump_distance_achieved", "{:.3f}"),
             ("velocity error (%)", "vel_track_err_pct", "{:+.1f}"), ("steps at the torque limit", "torque_at_limit", "{:.3f}")]
-    what = ", SLIP controller alone (k_b = 0)" if args.slip_only else ""
-    what += "".join(f", {item}" for item in args.cfg)
     print(f"{args.task}: {args.episodes} episodes x {args.seconds:g} s per condition, plain MuJoCo "
-          f"{round(1.0 / args.physics_dt)} Hz, DR on{what}; command {rows[0][1]['jump_distance_commanded']:.3f} m per jump")
+          f"{round(1.0 / args.physics_dt)} Hz{setup}; command {rows[0][1]['jump_distance_commanded']:.3f} m per jump")
     print("| condition | " + " | ".join(c[0] for c in cols) + " |")
     print("|---" * (len(cols) + 1) + "|")
     for name, s in rows:
