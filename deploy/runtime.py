@@ -95,6 +95,9 @@ class SrlRuntime:
         self.last_target = np.tile(self.default, (self.num, 1))   # bundle order; the damping mode holds it
         self.has_target = np.zeros(self.num, dtype=bool)          # a valid target since the start
         self.last_obs = None
+        # the feedforward applied at the last step: the observation's a_ff, as in training (the env
+        # builds its observation after its step); the stand pose after a reset
+        self.a_ff = np.tile(self.default, (self.num, 1))
         # sim2sim only (0 on a robot): uniform noise on the observation, this times the declaration's
         # training noise, to check how a policy copes with noisy sensors
         self.obs_noise_level = 0.0
@@ -120,6 +123,7 @@ class SrlRuntime:
         self.ff.gen.reset(ids, foot_x=com_x, ground_height=0.0)
         self.damping[ids] = False
         self.steps[ids] = 0
+        self.a_ff[ids] = self.default
         if self.offsets is not None:
             mask = np.zeros(self.num, dtype=bool)
             mask[ids] = True
@@ -170,7 +174,7 @@ class SrlRuntime:
         _, a_ff = self.ff.step(self.dt)
         if not self.use_ff:
             a_ff = np.tile(self.default, (self.num, 1))
-        values = observation.term_values(quat, lin_vel, gyro, q, dq, a_ff)
+        values = observation.term_values(quat, lin_vel, gyro, q, dq, self.a_ff)
         noise = None
         if self.obs_noise_level:
             noise = self.obs_noise_level * self._noise_rng.uniform(-1.0, 1.0, (len(q), observation.obs_dim(self.n)))
@@ -178,6 +182,7 @@ class SrlRuntime:
         self.last_obs = obs
         a_fb = np.clip(self.session.run(None, {"obs": obs})[0].astype(np.float64), -1.0, 1.0)
         target = np.clip(a_ff + self.k_b * a_fb, self.lower, self.upper)
+        self.a_ff = a_ff
         if self.offsets is not None:
             target = self.offsets.correct(self.steps, q, target, self.lower, self.upper)
         self.steps += 1

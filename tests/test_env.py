@@ -144,6 +144,19 @@ def test_feedforward_none_sends_default_pose():
     torch.testing.assert_close(env.a_ff, env.default_joint_pos.expand(2, -1))
 
 
+def test_a_reset_world_observes_the_stand_pose_as_its_feedforward():
+    """After a reset the observation's a_ff is the stand pose (the runtime's after its reset), not the
+    last step's of the ended episode; the other worlds keep theirs."""
+    env = make_env("go2_jump", n=2)
+    for _ in range(20):
+        env.step(torch.zeros(2, env.num_actions))
+    kept = env.a_ff[1].clone()
+    assert not torch.allclose(env.a_ff[0], env.default_joint_pos)
+    env.reset_idx(torch.tensor([0]))
+    torch.testing.assert_close(env.a_ff[0], env.default_joint_pos)
+    torch.testing.assert_close(env.a_ff[1], kept)
+
+
 def test_a_reward_term_weighted_zero_is_off():
     """One way to switch a term off: weights (0, 0) (train.py --disable_reward sets them)."""
     cfg, _ = task_registry.get_cfgs("go2_jump")

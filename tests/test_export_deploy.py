@@ -92,10 +92,10 @@ def test_bundle_actor_loads_back_for_fine_tuning(bundle):
 
 
 def test_runtime_observation_equals_env(bundle):
-    """Same state -> the runtime builds the env's (noise-free) observation, term by term, and the
-    env's feedforward: fed the state the env steps from (what a robot measures at that tick), the
-    runtime's a_ff is the one the env applies in that step (the FSM, the IK and the attitude gain
-    read the same measurements)."""
+    """Same state -> the runtime builds the env's (noise-free) observation, term by term, its a_ff
+    that of the last step as the env's (built after its step), and the env's feedforward: fed the
+    state the env steps from (what a robot measures at that tick), the runtime's a_ff is the one the
+    env applies in that step (the FSM, the IK and the attitude gain read the same measurements)."""
     task, env, _, out = bundle
     n = env.num_envs
     env.reset_idx(torch.arange(n))
@@ -103,21 +103,17 @@ def test_runtime_observation_equals_env(bundle):
     rt = SrlRuntime(out, joint_names=list(env.cfg.asset.joint_names), num_robots=n)
     rt.reset(None, com_x=env.sim.sensor("com_pos")[:, 0].double().numpy())
     decl = obs_decl.declaration(env.num_actions)
-    delta = next(t for t in decl if t["name"] == "delta_action")
     for k in range(30):
         q, dq = env.q.double().numpy(), env.dq.double().numpy()
         values = obs_decl.term_values(env.base_quat, env.lin_vel_base, env.ang_vel_base, env.q, env.dq, env.a_ff)
         ref = obs_decl.build(values, env.num_actions).numpy()
         rt.step(env.base_quat.double().numpy(), env.ang_vel_base.double().numpy(),
                 env.lin_vel_base.double().numpy(), q, dq)
-        env.step(torch.zeros(n, env.num_actions))
         for t in decl:
             sl = slice(t["start"], t["start"] + t["size"])
-            if t is delta:   # a_ff - q with the a_ff of this step
-                np.testing.assert_allclose(rt.last_obs[:, sl] / t["scale"] + q, env.a_ff.double().numpy(), atol=2e-4,
-                                           rtol=0, err_msg=f"a_ff at step {k}")
-            else:
-                np.testing.assert_allclose(rt.last_obs[:, sl], ref[:, sl], atol=2e-4, rtol=0, err_msg=f"{t['name']} at step {k}")
+            np.testing.assert_allclose(rt.last_obs[:, sl], ref[:, sl], atol=2e-4, rtol=0, err_msg=f"{t['name']} at step {k}")
+        env.step(torch.zeros(n, env.num_actions))
+        np.testing.assert_allclose(rt.a_ff, env.a_ff.double().numpy(), atol=2e-4, rtol=0, err_msg=f"a_ff at step {k}")
 
 
 def test_runtime_observation_noise_is_off_unless_asked(bundle):

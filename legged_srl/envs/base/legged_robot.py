@@ -286,6 +286,7 @@ class LeggedRobot(VecEnv):
         com = self.sim.sensor("com_pos")
         self.ff.gen.reset(mask, foot_x=com[:, 0], ground_height=0.0)
         self.targets = self.ff.gen.targets()
+        self.a_ff = torch.where(mask[:, None], self.default_joint_pos, self.a_ff)   # observed until the first step
         offset = torch.stack([com[:, 0] - self.targets.com_pos[:, 0], com[:, 2] - self.targets.com_pos[:, 1]], -1)
         self.slip_offset = torch.where(mask[:, None], offset, self.slip_offset)
         self.jump.reset(mask, com[:, 0])
