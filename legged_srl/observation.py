@@ -7,7 +7,7 @@ use only functions numpy and torch share, so the deploy runtime computes the ver
     base_lin_vel  3  base linear velocity in the base frame (m/s)
     base_ang_vel  3  base angular velocity in the base frame (rad/s)
     pitch, roll   1  trunk attitude (rad)
-    delta_action  n  a_ff - q, feedforward target minus joint angle (rad)
+    delta_action  n  a_ff - q, the last step's feedforward target minus the joint angle now (rad)
     joint_vel     n  joint velocities (rad/s)
 
 28 values for the X02-lite (n = 10), 32 for the Go2 (n = 12). ``noise`` is the half-width of the
