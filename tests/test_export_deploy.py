@@ -381,6 +381,30 @@ def test_sim2sim_conditions_set_the_dr_rows_and_the_model():
         Conditions(latency_ms=15).apply(copy.copy(cfg.domain_rand), model, base, dofs, 0.01)
 
 
+@pytest.mark.parametrize("task", ["go2_jump", "x02_jump"])
+def test_sim2sim_gives_the_runtime_the_bases_velocity_not_the_imus(task):
+    """The policy observed the base origin's velocity (base frame) in training; the Go2's IMU sits off
+    the origin, so its velocimeter's reading less gyro x lever arm is what sim2sim passes on."""
+    import mujoco
+
+    from legged_srl.eval.sim2sim import imu_lever_arm
+    from legged_srl.math import quat_rotate_inverse
+    from legged_srl.sim import load_model
+
+    cfg = task_registry.get_cfgs(task)[0]
+    model = load_model(cfg)
+    data = mujoco.MjData(model)
+    data.qpos[2] = 1.0
+    data.qvel[:6] = [0.4, -0.2, 0.3, 1.5, -2.0, 0.8]
+    mujoco.mj_forward(model, data)
+    sens = lambda name: data.sensor(name).data.copy()  # noqa: E731
+    lever = imu_lever_arm(model, model.body(cfg.asset.base_body).id)
+    truth = quat_rotate_inverse(torch.tensor(data.qpos[None, 3:7]), torch.tensor(data.qvel[None, 0:3]))[0].numpy()
+    np.testing.assert_allclose(sens("imu_linvel") - np.cross(sens("imu_gyro"), lever), truth, atol=1e-9)
+    if task == "go2_jump":   # an IMU off the origin: its raw reading is not the base's
+        assert np.abs(sens("imu_linvel") - truth).max() > 0.05
+
+
 def test_sim2sim_runs_under_conditions_and_says_which(tmp_path):
     out = tmp_path / "m.json"
     r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "go2_jump", "--episodes", "2",

@@ -97,6 +97,15 @@ def open_runtime(bundle, cfg, num_robots, seed=0):
     return SrlRuntime(bundle, joint_names=names, robot=cfg.asset.scene.split("/")[0], num_robots=num_robots, seed=seed)
 
 
+def imu_lever_arm(model, base):
+    """(3,) the IMU site's position in the base frame (its frame is the base's: imu_quat reads the
+    base's orientation); ValueError where the site sits on another body."""
+    site = model.site("imu")
+    if model.site_bodyid[site.id] != base:
+        raise ValueError(f"the imu site is on body {model.body(model.site_bodyid[site.id]).name!r}, not the base")
+    return np.asarray(site.pos, dtype=np.float64).copy()
+
+
 def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None, physics_dt=PHYSICS_DT,
                 conditions=None, model_path=None):
     """Roll out ``episodes`` robots in parallel; return (per-episode metrics, recorder with a trace).
@@ -126,6 +135,7 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
     foot_h = foot_contact_heights(model, cfg.asset.foot_sites)
     sens = lambda name: sim.sensor(name).numpy().astype(np.float64)  # noqa: E731
     com0 = sens("com_pos")
+    lever = imu_lever_arm(model, base)
     runtime.reset(None, com_x=com0[:, 0])
     gen = runtime.ff.gen   # the SLIP FSM, or the cosine oscillator of a w/o-FSM bundle
     t = gen.targets()      # the reference, as of the last update (each step's, from the loop below)
@@ -144,7 +154,10 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         q_read = qpos[:, qadr]
         if conditions.joint_noise:
             q_read = q_read + conditions.joint_noise * noise_rng.uniform(-1.0, 1.0, q_read.shape)
-        target = runtime.step(sens("imu_quat"), sens("imu_gyro"), sens("imu_linvel"), q_read, qvel[:, dadr],
+        gyro = sens("imu_gyro")
+        # the base's velocity, as the policy observed it in training: the velocimeter's less omega x r
+        lin_vel = sens("imu_linvel") - np.cross(gyro, lever)
+        target = runtime.step(sens("imu_quat"), gyro, lin_vel, q_read, qvel[:, dadr],
                               touchdown=touchdown, landing_height=land)
         # the PD's torque demand at this update (its first 1 kHz step), against the torque limits
         frac = np.abs(runtime.torques(target, qpos[:, qadr], qvel[:, dadr], clamp=False)) / tau_max
