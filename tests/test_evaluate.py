@@ -153,6 +153,9 @@ def test_performance_table_trains_what_is_missing_then_reuses(tmp_path):
     for key, ff in (("srl", "slip"), ("rlonly", "none"), ("nofsm", "oscillator"), ("novel", "slip")):
         run_dir = logs / "go2_jump" / next(d for d in runs if d.endswith(f"_perf_{key}_s0"))
         assert yaml.safe_load((run_dir / "exported" / "deploy.yaml").read_text())["feedforward"] == ff, key
+        # RL-only on legged_gym's clipped total, the others on the task's (the Go2's: unclipped)
+        clipped = yaml.safe_load((run_dir / "config.yaml").read_text())["env"]["rewards"]["only_positive_rewards"]
+        assert clipped == (key == "rlonly"), key
     # a run without the config.yaml train.py writes: a one-line error naming it
     os.remove(logs / "go2_jump" / next(d for d in runs if d.endswith("_perf_rlonly_s0")) / "config.yaml")
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=ROOT, env=env)

@@ -25,7 +25,10 @@ ROBOT_TASKS = {"go2": "go2_jump", "x02": "x02_jump"}
 # name, key (run-name part), train.py flags (None: no training), paper (steps 1e6, success) per robot
 METHODS = [
     ("SRL", "srl", [], {"x02": (5.7, 0.985), "go2": (1.1, 0.998)}),
-    ("RL-only (PPO, no SLIP feedforward)", "rlonly", ["--feedforward", "none"], {"x02": (7.2, 0.913), "go2": (3.8, 0.957)}),
+    # legged_gym's clip at 0 for RL from scratch (the paper: RL-only has its own reward structure); on the
+    # Go2's unclipped total it learns to fall (docs/experiments.md)
+    ("RL-only (PPO, no SLIP feedforward)", "rlonly", ["--feedforward", "none", "--cfg", "rewards.only_positive_rewards=true"],
+     {"x02": (7.2, 0.913), "go2": (3.8, 0.957)}),
     ("SLIP-only (k_b = 0, no learning; paper: SLIP-based MPC)", "sliponly", None,
      {"x02": (None, 0.680), "go2": (None, 0.752)}),
     ("w/o FSM (cosine oscillator)", "nofsm", ["--feedforward", "oscillator"], {"x02": (7.5, 0.803), "go2": (3.8, 0.886)}),
