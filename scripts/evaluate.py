@@ -15,7 +15,7 @@ trial is one commanded jump, as in the paper; it succeeds when the robot lands a
 fallen by the next one ("success rate", legged_srl/eval/metrics.py). Jumps are flights with every foot
 off the ground. The training backend runs the bundle's
 ONNX policy in the training env at the physics step and with the feedforward it trained with (its
-noisy observation, auto-reset off for the trial); sim2sim runs it through the deploy runtime in plain
+noisy observation; a world the env resets on a fall counts as fallen); sim2sim runs it through the deploy runtime in plain
 MuJoCo at 1 kHz.
 """
 import datetime

@@ -163,6 +163,33 @@ def test_performance_table_trains_what_is_missing_then_reuses(tmp_path):
     assert "Traceback" not in r.stderr
 
 
+def test_a_training_env_world_reset_on_its_fall_counts_as_fallen():
+    """The env resets a fallen world within its step, so the state the recorder sees is already the
+    next episode's, upright: the fall still counts (evaluate.py's training backend, play.py)."""
+    import math
+
+    import torch
+
+    from legged_srl.envs import task_registry
+    from legged_srl.eval.metrics import env_recorder, record_env_step
+
+    cfg, _ = task_registry.get_cfgs("go2_jump")
+    cfg.env.num_envs, cfg.domain_rand.enabled, cfg.init_state.joint_noise = 2, False, 0.0
+    env = task_registry.make_env("go2_jump", cfg, sim_backend="mujoco", sim_device="cpu")
+    rec = env_recorder(env)
+    for _ in range(5):
+        env.step(torch.zeros(2, env.num_actions))
+        record_env_step(rec, env)
+    qpos, qvel = env.sim.qpos.clone(), env.sim.qvel.clone()
+    qpos[1, 3:7] = torch.tensor([math.cos(0.4), math.sin(0.4), 0.0, 0.0])   # 46 deg of roll
+    env.sim.reset(torch.tensor([False, True]), qpos, qvel)
+    env.step(torch.zeros(2, env.num_actions))
+    assert bool(env.reset_buf[1]) and float(env.roll[1].abs()) < 0.3   # reset within the step: upright again
+    record_env_step(rec, env)
+    assert rec.alive.tolist() == [True, False]
+    assert rec.results()["survival"].tolist() == [1.0, 0.0]
+
+
 def test_box_landing_counts_only_robots_that_reach_the_top_and_stay_up():
     import math
 

@@ -40,10 +40,11 @@ class EpisodeRecorder:
                                       "com_z_target")}
 
     def update(self, base_quat, com, com_vel, slip_com, slip_vel, feet_base, foot_targets, feet_down, command,
-               ref_state, on_box=None):
+               ref_state, on_box=None, fell=None):
         """ref_state: (N,) the reference's state (``SlipTargets.state``; 2 is flight); on_box: (N,)
         every foot down on the box top (box jump); an episode that gets there and does not fall
-        counts as a box landing."""
+        counts as a box landing; fell: (N,) worlds that fell in this step by the caller's account (a
+        training env resets them within the step: the state given is already their next episode's)."""
         a = lambda x: np.asarray(x, dtype=np.float64)  # noqa: E731
         base_quat, com, com_vel, slip_com, slip_vel = a(base_quat), a(com), a(com_vel), a(slip_com), a(slip_vel)
         feet_base, foot_targets, command = a(feet_base), a(foot_targets), a(command)
@@ -52,8 +53,9 @@ class EpisodeRecorder:
             self.jump.reset(np.ones(self.n, dtype=bool), com[:, 0])
         self.steps += 1
         roll, pitch, _ = quat_to_rpy(base_quat)
+        reported = np.zeros(self.n, dtype=bool) if fell is None else np.asarray(fell, dtype=bool)
         fell = self.alive & ((np.abs(pitch) > self.max_pitch) | (np.abs(roll) > self.max_roll) |
-                             ~np.isfinite(com).all(-1) | ~np.isfinite(base_quat).all(-1))
+                             ~np.isfinite(com).all(-1) | ~np.isfinite(base_quat).all(-1) | reported)
         self.fell_at[fell] = self.steps
         self.alive &= ~fell
         al = self.alive
@@ -139,7 +141,7 @@ def record_env_step(rec, env):
     top = on_box(env.contact, env.feet_world[..., 0], env.cfg.terrain)
     rec.update(c(env.base_quat), c(env.com_pos), c(env.com_vel), c(t.com_pos), c(t.com_vel), c(env.feet_base),
                c(env.ff.foot_targets(t)), c(env.contact), c(env.ff.gen.command), c(t.state),
-               on_box=None if top is None else c(top))
+               on_box=None if top is None else c(top), fell=c(env.reset_buf & ~env.time_out_buf))
 
 
 class RewardByState:
