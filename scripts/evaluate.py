@@ -35,12 +35,21 @@ PAPER = {"x02": {"success": 0.985, "peak_velocity": 2.011, "jump_height": 0.127,
 
 def train_backend_cfg(task, meta, episodes, domain_rand):
     """The training env's config for a bundle's episodes (``legged_srl.eval.rollout``): its task at the
-    physics step and with the feedforward the policy trained with (the bundle's)."""
+    physics step and with the feedforward and controller the policy trained with (the bundle's)."""
     from legged_srl.eval.rollout import eval_env_cfg
 
     cfg, _ = task_registry.get_cfgs(task)
     cfg.sim.dt = float(meta["sim_dt"])
     cfg.control.feedforward = meta["feedforward"]
+    # the bundle's own controller, as the runtime runs it (a shipped bundle may predate the task's)
+    for k, v in meta["slip"].items():
+        setattr(cfg.slip, k, v)
+    cfg.slip.whole_body_com = meta["slip_com_shift"] is not None
+    cfg.slip.centroidal = meta.get("slip_centroidal_map") is not None
+    for k, v in meta["ik"].items():
+        setattr(cfg.ik, k, v)
+    for k in ("force_feedforward", "stance_attitude_gain", "resync_touchdown", "offset_window"):
+        setattr(cfg.control, k, meta.get(k))
     return eval_env_cfg(cfg, episodes, domain_rand)
 
 
