@@ -13,10 +13,9 @@ the paper's (legged_srl/eval/table.py).
 An episode lasts 10 s; the robot falls when it exceeds 30 deg pitch or roll ("survival": no fall). A
 trial is one commanded jump, as in the paper; it succeeds when the robot lands a jump and has not
 fallen by the next one ("success rate", legged_srl/eval/metrics.py). Jumps are flights with every foot
-off the ground. The training backend runs the bundle's
-ONNX policy in the training env at the physics step and with the feedforward it trained with (its
-noisy observation; a world the env resets on a fall counts as fallen); sim2sim runs it through the deploy runtime in plain
-MuJoCo at 1 kHz.
+off the ground. The training backend runs the bundle's ONNX policy in the training env at the physics
+step and with the feedforward and controller it trained with (its noisy observation; a world the env
+resets on a fall counts as fallen); sim2sim runs it through the deploy runtime in plain MuJoCo at 1 kHz.
 """
 import datetime
 import json
