@@ -387,7 +387,7 @@ def test_sim2sim_gives_the_runtime_the_bases_velocity_not_the_imus(task):
     the origin, so its velocimeter's reading less gyro x lever arm is what sim2sim passes on."""
     import mujoco
 
-    from legged_srl.eval.sim2sim import imu_lever_arm
+    from legged_srl.eval.sim2sim import base_velocity, imu_lever_arm
     from legged_srl.math import quat_rotate_inverse
     from legged_srl.sim import load_model
 
@@ -400,7 +400,7 @@ def test_sim2sim_gives_the_runtime_the_bases_velocity_not_the_imus(task):
     sens = lambda name: data.sensor(name).data.copy()  # noqa: E731
     lever = imu_lever_arm(model, model.body(cfg.asset.base_body).id)
     truth = quat_rotate_inverse(torch.tensor(data.qpos[None, 3:7]), torch.tensor(data.qvel[None, 0:3]))[0].numpy()
-    np.testing.assert_allclose(sens("imu_linvel") - np.cross(sens("imu_gyro"), lever), truth, atol=1e-9)
+    np.testing.assert_allclose(base_velocity(sens("imu_linvel"), sens("imu_gyro"), lever), truth, atol=1e-9)
     if task == "go2_jump":   # an IMU off the origin: its raw reading is not the base's
         assert np.abs(sens("imu_linvel") - truth).max() > 0.05
 

@@ -106,6 +106,12 @@ def imu_lever_arm(model, base):
     return np.asarray(site.pos, dtype=np.float64).copy()
 
 
+def base_velocity(imu_linvel, gyro, lever):
+    """(N, 3) the base origin's velocity in the base frame, as the policy observed it in training: the
+    IMU velocimeter's reading less omega x r (lever: ``imu_lever_arm``)."""
+    return imu_linvel - np.cross(gyro, lever)
+
+
 def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, nthread=None, physics_dt=PHYSICS_DT,
                 conditions=None, model_path=None):
     """Roll out ``episodes`` robots in parallel; return (per-episode metrics, recorder with a trace).
@@ -155,8 +161,7 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         if conditions.joint_noise:
             q_read = q_read + conditions.joint_noise * noise_rng.uniform(-1.0, 1.0, q_read.shape)
         gyro = sens("imu_gyro")
-        # the base's velocity, as the policy observed it in training: the velocimeter's less omega x r
-        lin_vel = sens("imu_linvel") - np.cross(gyro, lever)
+        lin_vel = base_velocity(sens("imu_linvel"), gyro, lever)
         target = runtime.step(sens("imu_quat"), gyro, lin_vel, q_read, qvel[:, dadr],
                               touchdown=touchdown, landing_height=land)
         # the PD's torque demand at this update (its first 1 kHz step), against the torque limits
