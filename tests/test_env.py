@@ -460,10 +460,11 @@ def test_captured_step_matches_eager_step_on_the_gpu(task):
     """The env step replayed as one CUDA graph (torch + MuJoCo Warp) computes what the eager step
     does, resets included; and its random numbers (observation noise) change from step to step.
 
-    MuJoCo Warp is not bitwise reproducible from run to run (on an H100 two eager X02 envs fed the
-    same actions parted by 0.65 in one world at step 11, then agreed again after its reset), so each
-    world of the captured step must match one of two eager envs, and worlds where any two of the
-    three part must stay rare."""
+    MuJoCo Warp is not bitwise reproducible from run to run: in one world of 64 any of three envs fed
+    the same actions can part from the others by up to 0.65 for a few dozen steps and agree again after
+    its reset, the captured one as often as an eager one. So each step, at most one world of the
+    captured env may match neither of two eager envs, and partings (any two of the three) stay rare;
+    a capture that replays stale or wrong buffers parts in most worlds."""
     envs = [make_env(task, 64, backend="warp", device="cuda:0", graph_step=graph) for graph in (False, False, True)]
     for env in envs:
         env.episode_length_buf = torch.arange(64, device="cuda:0") * 15   # time-outs all along the run
@@ -480,8 +481,9 @@ def test_captured_step_matches_eager_step_on_the_gpu(task):
         eager_agree = close(ob["privileged"], oa["privileged"]) & close(rb, ra) & (db == da)
         match = [close(og["privileged"], o["privileged"]) & close(rg, r) & (dg == d) for o, r, d in
                  ((oa, ra, da), (ob, rb, db))]
-        assert (match[0] | match[1]).all(), "a world of the captured step matches neither eager env"
-        # worlds where the eager envs part, or (as rarely) the captured one parts from both
+        neither = ~(match[0] | match[1])
+        assert neither.sum() <= 1, f"worlds {neither.nonzero().flatten().tolist()} of the captured step match neither eager env"
+        # worlds where the eager envs part, or the captured one parts from either
         parted += int((~eager_agree).sum() + (eager_agree & ~(match[0] & match[1])).sum())
         resets += int(dg.sum())
         clean = clean_obs(envs[2])
