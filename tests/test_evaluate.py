@@ -30,21 +30,24 @@ def test_evaluate_writes_outputs(tmp_path):
 
 def test_training_backend_takes_the_bundles_feedforward_and_step():
     """A bundle runs on the training backend as it was trained: with its own feedforward (none /
-    oscillator / slip), physics step and controller (the shipped go2_jump's predates the task's: no
-    force feedforward, no attitude gain, the base as the SLIP mass), not the task's."""
+    oscillator / slip), physics step and controller (a bundle trained on an older controller: no
+    force feedforward, no attitude gain, the base as the SLIP mass, another push spring), not the task's."""
     from deploy import POLICIES_DIR
     from deploy.runtime import load_metadata
     from tests.conftest import script
 
     train_backend_cfg = script("evaluate").train_backend_cfg
     shipped = load_metadata(os.path.join(POLICIES_DIR, "go2_jump", "policy.onnx"))
+    older = {**shipped, "force_feedforward": 0.0, "stance_attitude_gain": [0.0, 0.0], "slip_com_shift": None,
+             "slip": {**shipped["slip"], "stiffness": [2500.0, 2800.0, 2900.0, 0.0, 2500.0, 2500.0], "placement_gain": 0.0,
+                      "whole_body_com": False}}
     for ff in ("none", "oscillator", "slip"):
-        cfg = train_backend_cfg("go2_box_jump", {**shipped, "feedforward": ff, "sim_dt": 0.002}, 3, True)
+        cfg = train_backend_cfg("go2_box_jump", {**older, "feedforward": ff, "sim_dt": 0.002}, 3, True)
         assert cfg.control.feedforward == ff and cfg.sim.dt == 0.002 and cfg.env.num_envs == 3
         assert not cfg.terrain.box_curriculum and cfg.rewards.late_stage_iteration == 0
-        assert cfg.control.force_feedforward == shipped["force_feedforward"] == 0.0
-        assert list(cfg.control.stance_attitude_gain) == shipped["stance_attitude_gain"] == [0.0, 0.0]
-        assert not cfg.slip.whole_body_com and all(getattr(cfg.slip, k) == v for k, v in shipped["slip"].items())
+        assert cfg.control.force_feedforward == 0.0 and list(cfg.control.stance_attitude_gain) == [0.0, 0.0]
+        assert not cfg.slip.whole_body_com and all(getattr(cfg.slip, k) == v for k, v in older["slip"].items())
+    assert train_backend_cfg("go2_jump", shipped, 3, True).slip.whole_body_com == (shipped["slip_com_shift"] is not None)
 
 
 def test_the_eval_env_runs_the_policys_pd():

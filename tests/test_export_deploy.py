@@ -376,7 +376,7 @@ def test_sim2sim_conditions_set_the_dr_rows_and_the_model():
     np.testing.assert_allclose(model.dof_armature[dofs], 3 * load_model(cfg).dof_armature[dofs])
     assert (dr.push_vel_xy, dr.push_interval_s, dr.friction) == (0.8, 2.0, (0.4, 0.4))
     assert dr.base_mass_delta_kg[0] == dr.base_mass_delta_kg[1] == pytest.approx(0.2 * model.body_mass[base])
-    assert cfg.domain_rand.joint_damping is None   # the task's own config untouched
+    assert cfg.domain_rand.joint_damping == (0.0, 2.5)   # the task's own config untouched
     with pytest.raises(ValueError, match="must be a multiple of the bundle's control step"):
         Conditions(latency_ms=15).apply(copy.copy(cfg.domain_rand), model, base, dofs, 0.01)
 
@@ -420,8 +420,8 @@ def test_sim2sim_runs_under_conditions_and_says_which(tmp_path):
 
 
 def test_sim2sim_robustness_runs_each_condition_and_latency_shows(tmp_path):
-    """--robustness: one row per condition; the shipped Go2 bundle at 20 ms of latency sits at its
-    torque limit far more often than as trained (its targets oscillate)."""
+    """--robustness: one row per condition, each changing the run (the same seed's episodes differ
+    from as trained); the shipped Go2 bundle, trained with those DR rows, stays up in every one."""
     out = tmp_path / "r.json"
     r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "go2_jump", "--robustness",
                         "--episodes", "2", "--seconds", "1.5", "--json", str(out)],
@@ -431,7 +431,10 @@ def test_sim2sim_robustness_runs_each_condition_and_latency_shows(tmp_path):
     assert list(rows) == ["as trained", "joint damping 2.0 N m s/rad", "joint friction loss 0.3 N m",
                           "action latency 10 ms", "action latency 20 ms"]
     assert all(f"| {name} |" in r.stdout for name in rows)
-    assert rows["action latency 20 ms"]["torque_at_limit"] > rows["as trained"]["torque_at_limit"] + 0.1, rows
+    for name, m in rows.items():
+        assert m["survival"] == 1.0, (name, m)
+        if name != "as trained":
+            assert any(m[k] != rows["as trained"][k] for k in ("jump_height", "torque_at_limit", "body_pos_err_mean")), name
     r = subprocess.run([sys.executable, os.path.join(ROOT, "scripts", "sim2sim.py"), "--task", "go2_jump", "--robustness",
                         "--latency_ms", "10"], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 2 and "--robustness runs its own conditions" in r.stderr and "Traceback" not in r.stderr

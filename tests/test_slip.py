@@ -512,7 +512,7 @@ def test_the_slip_controller_alone_jumps_the_go2(tmp_path, capsys):
     assert "SLIP controller alone (k_b = 0)" in capsys.readouterr().out
     s = json.load(open(out))["summary"]
     assert s["success"] == 1.0 and s["jumps"] >= 5.5, s
-    assert 0.18 < s["jump_distance_achieved"] < 0.32, s   # for the 0.3 m command
+    assert 0.2 < s["jump_distance_achieved"] < 0.36, s   # for the 0.3 m command
 
 
 def test_the_slip_controller_alone_jumps_the_x02(tmp_path, capsys):

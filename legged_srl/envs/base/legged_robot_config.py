@@ -117,9 +117,7 @@ class LeggedRobotCfg(BaseConfig):
         gravity_delta = 0.5             # m/s^2 per axis
         # ours, beyond the paper's table, per world and episode: joint damping (N m s/rad), friction loss
         # (N m), armature (kg m^2) as (lo, hi) on every actuated joint, and the control steps a target is
-        # applied late; None / (0, 0): the model's own, no latency. sim2sim's conditions set them. Off:
-        # with ranges covering real Go2 actuators (0-2.5, 0-0.3, 0.005-0.02, 0-3 steps) the Go2 still
-        # fails damping 2.0 and tracks worse (docs/experiments.md)
+        # applied late; None / (0, 0): the model's own, no latency (on for the Go2: go2_config.py)
         joint_damping = None
         joint_frictionloss = None
         joint_armature = None

@@ -1,5 +1,5 @@
 """Unitree Go2 jump tasks (fixed 0.3 m; random U[0, 0.5] m; onto a 0.35 m box)."""
-from ..base.legged_robot_config import LeggedRobotCfg
+from ..base.legged_robot_config import LeggedRobotCfg, LeggedRobotCfgPPO
 
 LEGS = ("FL", "FR", "RL", "RR")
 LEG_JOINTS = ("hip", "thigh", "calf")
@@ -63,6 +63,13 @@ class Go2JumpCfg(LeggedRobotCfg):
 
     class domain_rand(LeggedRobotCfg.domain_rand):
         com_offset_m = (-0.03, 0.03)     # paper +-0.15 m, scaled: a larger shift moves the Go2 CoM (0.39 m hip span) off its stance
+        # a real Go2's actuators, beyond the paper's table: viscous damping up to 2.5 N m s/rad, dry
+        # friction up to 0.3 N m, rotor armature 0.005-0.02 kg m^2 (the model's 0.1 / 0 / 0.01 inside),
+        # a target applied 0-4 control steps (0-40 ms) late
+        joint_damping = (0.0, 2.5)
+        joint_frictionloss = (0.0, 0.3)
+        joint_armature = (0.005, 0.02)
+        action_latency_steps = (0, 4)
 
     class ik(LeggedRobotCfg.ik):
         kind = "quadruped"
@@ -71,6 +78,13 @@ class Go2JumpCfg(LeggedRobotCfg):
         hip_pos = [[0.1934, 0.0465, 0.0], [0.1934, -0.0465, 0.0], [-0.1934, 0.0465, 0.0], [-0.1934, -0.0465, 0.0]]
         thigh_offset = [0.0955, -0.0955, 0.0955, -0.0955]
         joints = [[f"{leg}_{j}" for j in LEG_JOINTS] for leg in LEGS]
+
+
+class Go2JumpCfgPPO(LeggedRobotCfgPPO):
+    class algorithm(LeggedRobotCfgPPO.algorithm):
+        # no entropy bonus: with it the unclipped reward's runs widened their noise 0.05 -> 0.4 of k_b,
+        # where the controller falls in half of the training worlds (docs/experiments.md)
+        entropy_coef = 0.0
 
 
 class Go2JumpRandomCfg(Go2JumpCfg):

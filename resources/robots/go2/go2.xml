@@ -26,17 +26,20 @@
       <default class="foot">
         <geom condim="3" friction="1.0 0.02 0.01" rgba="0.1 0.1 0.1 1"/>
       </default>
+      <!-- PD kp 120 / kd 3 (kp 40 / kd 1 before): the SLIP controller alone then survives joint damping
+           2.0 N m s/rad (0.96 of its trials against 0.07) and the policies trained on it 40 ms of
+           latency (docs/experiments.md) -->
       <default class="hip">
         <joint axis="1 0 0" range="-1.0472 1.0472"/>
-        <position kp="40" kv="1.0" forcerange="-23.7 23.7"/>
+        <position kp="120" kv="3" forcerange="-23.7 23.7"/>
       </default>
       <default class="thigh">
         <joint axis="0 1 0"/>
-        <position kp="40" kv="1.0" forcerange="-23.7 23.7"/>
+        <position kp="120" kv="3" forcerange="-23.7 23.7"/>
       </default>
       <default class="calf">
         <joint axis="0 1 0" range="-2.7227 -0.83776"/>
-        <position kp="40" kv="1.0" forcerange="-45.43 45.43"/>
+        <position kp="120" kv="3" forcerange="-45.43 45.43"/>
       </default>
     </default>
   </default>
