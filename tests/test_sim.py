@@ -12,7 +12,8 @@ from legged_srl.sim.model import ancestors, joint_qpos_adr
 from legged_srl.sim.mujoco_sim import MujocoSim
 from legged_srl.sim.warp_sim import WarpSim
 
-DEC = 2  # 0.005 s x 2 = 100 Hz control
+def dec(model):
+    return round(0.01 / model.opt.timestep)   # physics steps per 100 Hz control step, as the tasks
 
 
 def start(cfg, sim):
@@ -32,7 +33,7 @@ def test_backend_parity(robot_cfg):
     """WarpSim on Warp's CPU device and MujocoSim agree after 1 s of the same controls."""
     m = load_model(robot_cfg)
     n = 3
-    sims = [MujocoSim(m, n, DEC), WarpSim(m, n, DEC, device="cpu")]
+    sims = [MujocoSim(m, n, dec(m)), WarpSim(m, n, dec(m), device="cpu")]
     for s in sims:
         q0, qadr = start(robot_cfg, s)
     for k in range(100):
@@ -50,7 +51,7 @@ def test_backend_parity(robot_cfg):
 @pytest.mark.parametrize("backend", ["mujoco", "warp"])
 def test_subset_reset_leaves_others(robot_cfg, backend):
     m = load_model(robot_cfg)
-    sim = MujocoSim(m, 4, DEC) if backend == "mujoco" else WarpSim(m, 4, DEC, device="cpu")
+    sim = MujocoSim(m, 4, dec(m)) if backend == "mujoco" else WarpSim(m, 4, dec(m), device="cpu")
     q0, qadr = start(robot_cfg, sim)
     for k in range(20):
         sim.set_ctrl(wiggle(q0, qadr, k, 4, m.nu))
@@ -92,7 +93,7 @@ def make_dr(cfg, sim, seed=0):
 
 def test_dr_samples_in_table_ranges(robot_cfg):
     m = load_model(robot_cfg)
-    sim = MujocoSim(m, 64, DEC)
+    sim = MujocoSim(m, 64, dec(m))
     dr = make_dr(robot_cfg, sim)
     dr.sample(all_worlds(64))
     c = robot_cfg.domain_rand
@@ -116,7 +117,7 @@ def test_dr_same_on_both_backends(robot_cfg):
 
     m = load_model(robot_cfg)
     with_actuator_rows(robot_cfg)
-    a, b = MujocoSim(m, 8, DEC), WarpSim(m, 8, DEC, device="cpu")
+    a, b = MujocoSim(m, 8, dec(m)), WarpSim(m, 8, dec(m), device="cpu")
     for s in (a, b):
         make_dr(robot_cfg, s, seed=5).sample(all_worlds(8))
     for name in ("body_mass", "body_subtreemass", "body_ipos", "geom_friction", "geom_solref", "actuator_gainprm",
@@ -137,7 +138,7 @@ def stand(cfg, sim, seconds):
 
 def test_heavier_base_sinks_more(robot_cfg):
     m = load_model(robot_cfg)
-    sim = MujocoSim(m, 2, DEC)
+    sim = MujocoSim(m, 2, dec(m))
     dr = make_dr(robot_cfg, sim)
     dr.mass_delta[:] = torch.tensor([-3.0, 3.0])
     dr._write(all_worlds(2))
@@ -150,7 +151,7 @@ def test_com_offset_moves_the_robot_on_both_backends(robot_cfg):
     backends (native MuJoCo would ignore body_ipos of a base compiled with its CoM at its origin)."""
     m = load_model(robot_cfg)
     out = []
-    for sim in (MujocoSim(m, 2, DEC), WarpSim(m, 2, DEC, device="cpu")):
+    for sim in (MujocoSim(m, 2, dec(m)), WarpSim(m, 2, dec(m), device="cpu")):
         dr = make_dr(robot_cfg, sim)
         dr.com_offset[:] = torch.tensor([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0]])
         dr._write(all_worlds(2))
@@ -164,7 +165,7 @@ def test_com_offset_moves_the_robot_on_both_backends(robot_cfg):
 def test_higher_friction_slides_less(robot_cfg):
     """A sideways shove on the standing robot: its feet slide further on low friction."""
     m = load_model(robot_cfg)
-    sim = MujocoSim(m, 2, DEC)
+    sim = MujocoSim(m, 2, dec(m))
     dr = make_dr(robot_cfg, sim)
     dr.friction[:] = torch.tensor([0.15, 1.5])   # beyond the table on the low side to make sliding obvious
     dr._write(all_worlds(2))
@@ -190,7 +191,7 @@ def test_restitution_map():
 
 def test_pushes_and_gravity_impulses(robot_cfg):
     m = load_model(robot_cfg)
-    sim = MujocoSim(m, 2, DEC)
+    sim = MujocoSim(m, 2, dec(m))
     dr = make_dr(robot_cfg, sim)
     dr.sample(all_worlds(2))
     start(robot_cfg, sim)
@@ -207,7 +208,7 @@ def test_pushes_and_gravity_impulses(robot_cfg):
 
 def test_overflow_warns_with_sizes(robot_cfg):
     m = load_model(robot_cfg)
-    sim = WarpSim(m, 2, DEC, device="cpu", nconmax=1, njmax=8)
+    sim = WarpSim(m, 2, dec(m), device="cpu", nconmax=1, njmax=8)
     q0, qadr = start(robot_cfg, sim)
     sim.set_ctrl(q0[:, qadr])
     sim.step()
@@ -228,7 +229,7 @@ def test_com_sensors_are_the_mass_weighted_bodies_after_each_dr_draw(robot_cfg, 
 
     m = load_model(robot_cfg)
     n = 6
-    sim = MujocoSim(m, n, DEC) if backend == "mujoco" else WarpSim(m, n, DEC, device="cpu")
+    sim = MujocoSim(m, n, dec(m)) if backend == "mujoco" else WarpSim(m, n, dec(m), device="cpu")
     dr = make_dr(robot_cfg, sim, seed=3)
     base = m.body(robot_cfg.asset.base_body).id
     subtree = [b for b in range(m.nbody) if b == base or base in ancestors(m, b)]
@@ -271,7 +272,7 @@ def test_actuator_rows_sample_in_range_vary_per_world_and_reach_the_model(robot_
 
     m = load_model(robot_cfg)
     n = 32
-    sim = MujocoSim(m, n, DEC) if backend == "mujoco" else WarpSim(m, n, DEC, device="cpu")
+    sim = MujocoSim(m, n, dec(m)) if backend == "mujoco" else WarpSim(m, n, dec(m), device="cpu")
     dr = make_dr(with_actuator_rows(robot_cfg), sim)
     dr.sample(all_worlds(n))
     _, dadr = joint_qpos_adr(m)
@@ -295,7 +296,7 @@ def test_more_joint_damping_slows_the_joint_response(robot_cfg):
     """A step in one knee's target: the world whose joints have twice the PD's kd as damping moves
     that knee less in the first 50 ms than the one with none."""
     m = load_model(robot_cfg)
-    sim = MujocoSim(m, 2, DEC)
+    sim = MujocoSim(m, 2, dec(m))
     dr = make_dr(robot_cfg, sim)
     knee = robot_cfg.asset.joint_names.index(robot_cfg.ik.joints[0][1])
     dr.joint["damping"][:] = torch.tensor([[0.0], [2 * float(-m.actuator_biasprm[knee, 2])]])
@@ -316,7 +317,7 @@ def test_action_latency_applies_each_target_the_drawn_steps_late(robot_cfg):
     """action_latency_steps: each world applies the target of d control steps ago (d drawn per world
     from the row's range), its rest pose before it has any; a reset starts the history again."""
     m = load_model(robot_cfg)
-    sim = MujocoSim(m, 16, DEC)
+    sim = MujocoSim(m, 16, dec(m))
     dr = make_dr(with_actuator_rows(robot_cfg), sim)
     rest = torch.zeros(m.nu)
     dr.sample(all_worlds(16))

@@ -73,6 +73,11 @@ class X02JumpCfg(LeggedRobotCfg):
     class domain_rand(LeggedRobotCfg.domain_rand):
         com_offset_m = (-0.05, 0.05)     # paper +-0.15 m, scaled: the X02 pelvis is 0.16 m deep: +-0.05 m keeps the CoM over the 0.22 m feet
 
+    class sim(LeggedRobotCfg.sim):
+        # at 5 ms the X02's SLIP controller alone falls in every world (DR on): from scratch on one GPU
+        # a run holds episodes of 758 steps at iteration 200 against 248 at 5 ms (docs/experiments.md)
+        dt = 0.002
+
     class ik(LeggedRobotCfg.ik):
         kind = "biped"
         thigh_length = 0.35
