@@ -26,9 +26,8 @@
       <default class="foot">
         <geom condim="3" friction="1.0 0.02 0.01" rgba="0.1 0.1 0.1 1"/>
       </default>
-      <!-- PD kp 120 / kd 3 (kp 40 / kd 1 before): the SLIP controller alone then survives joint damping
-           2.0 N m s/rad (0.96 of its trials against 0.07) and the policies trained on it 40 ms of
-           latency (docs/experiments.md) -->
+      <!-- PD kp 120 / kd 3: at kp 40 / kd 1 a joint damping of 2.0 N m s/rad stopped the SLIP controller
+           (0.07 of its trials, here 0.96) and every policy trained on it (docs/experiments.md) -->
       <default class="hip">
         <joint axis="1 0 0" range="-1.0472 1.0472"/>
         <position kp="120" kv="3" forcerange="-23.7 23.7"/>
