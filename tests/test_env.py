@@ -508,6 +508,32 @@ def test_step_with_every_dr_row_is_captured_on_the_gpu(task):
     assert torch.isfinite(obs["policy"]).all() and torch.isfinite(rew).all()
 
 
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="CUDA graph capture needs a GPU (run on the GPU machine)")
+def test_a_failed_capture_leaves_an_env_that_steps_eagerly_on_the_gpu():
+    """A capture that fails (here: a host sync inside it) warns and falls back to the eager step, which
+    still draws random numbers (observation noise, DR, commands) on torch's CUDA generator."""
+    env = make_env("go2_jump", 16, dr=True, backend="warp", device="cuda:0")
+    step = env._step_device
+
+    def syncing_step(actions):
+        if torch.cuda.is_current_stream_capturing():
+            torch.cuda.synchronize()   # not allowed while capturing: the capture fails
+        return step(actions)
+
+    env._step_device = syncing_step
+    env.episode_length_buf = torch.arange(16, device="cuda:0") * 60   # resets (fresh commands) in the run
+    with pytest.warns(RuntimeWarning, match="stepping eagerly"):
+        for _ in range(3):
+            env.step(torch.zeros(16, env.num_actions, device="cuda:0"))
+    assert env._captured.failed and env._captured.graph is None
+    noise = []
+    for _ in range(20):
+        obs, rew, _, _ = env.step(torch.rand(16, env.num_actions, device="cuda:0") * 2 - 1)
+        noise.append(obs["policy"] - clean_obs(env))
+    assert torch.isfinite(obs["policy"]).all() and torch.isfinite(rew).all()
+    assert not torch.allclose(noise[-1], noise[-2])
+
+
 def cached_constants_changed():
     """asarray's cached constants whose values are no longer those they were made from."""
     changed = []

@@ -56,6 +56,10 @@ class CapturedStep:
                 finally:
                     wp.capture_end(device=sim.wp_device, stream=sim.stream)
         except Exception as e:  # noqa: BLE001 (any capture failure: keep training, eagerly)
+            # torch's capture_end throws before it takes the generator out of capture mode, and an eager
+            # draw would then refuse to run: a fresh copy of its state (seed, offset) is not capturing
+            gen = torch.cuda.default_generators[torch.device(env.device).index or 0]
+            gen.graphsafe_set_state(gen.clone_state())
             for o, k, t in slots:
                 setattr(o, k, t)
             for k, v in kept.items():
