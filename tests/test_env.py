@@ -311,6 +311,39 @@ def test_box_curriculum_moves_the_box_and_what_stands_on_it(backend):
     assert float(env.sim.qpos[0, 2] - env.sim.qpos[2, 2]) == pytest.approx(0.2, abs=0.02)
 
 
+def test_box_scene_geometry_matches_the_task_terrain():
+    """The box the physics collides with is the one the terrain code reasons about: its front face
+    at terrain.box_front_x, its top at terrain.box_height, wide and deep enough for an episode."""
+    env = make_env("go2_box_jump", n=1, terrain={"box_curriculum": False})
+    box, t = env.model.geom("box"), env.cfg.terrain
+    assert box.pos[0] - box.size[0] == pytest.approx(t.box_front_x)
+    assert box.pos[2] + box.size[2] == pytest.approx(t.box_height)
+    assert box.size[1] >= 0.5 and box.size[0] * 2 >= 5.0
+    x = torch.tensor([t.box_front_x - 0.01, t.box_front_x + 0.01])
+    assert env.ground_height(x).tolist() == pytest.approx([0.0, t.box_height])
+
+
+def test_landing_on_the_box_counts_the_top_not_the_front_or_the_edge():
+    """on_box (the curriculum's, the box reward's and sim2sim's landing): every foot down on the
+    top counts; a foot on the floor in front of the face, one whose centre is within its radius of
+    the edge, or one in the air does not. The box reward pays 1 exactly there."""
+    from legged_srl.slip.terrain import on_box
+
+    env = make_env("go2_box_jump", n=5, terrain={"box_curriculum": False})
+    front, r = env.cfg.terrain.box_front_x, env.foot_radius
+    assert "box" in env.reward_weights and "box" not in make_env("go2_jump", n=1).reward_weights
+    x = torch.full((5, 4), front + 0.15)
+    x[1, 3] = front - 0.05          # a rear foot still on the floor in front of the face
+    x[2, 0] = front + 0.5 * r[0]    # a front foot resting on the edge
+    down = torch.ones(5, 4, dtype=torch.bool)
+    down[3, 2] = False              # a foot in the air
+    x[4] += 1.0                     # further along the top
+    assert on_box(down, x, env.cfg.terrain, r).tolist() == [True, False, False, False, True]
+    env.contact, env.feet_world = down, torch.zeros(5, 4, 3)
+    env.feet_world[..., 0] = x
+    assert env._reward_box().tolist() == [1.0, 0.0, 0.0, 0.0, 1.0]
+
+
 def test_box_curriculum_raises_the_reference_with_the_box():
     """go2_box_jump's levels also step the reference from a long flat jump (push 3000 N/m, 0.65 m) to
     the box SLIP; a world takes its level's SLIP at its reset, the others keep theirs."""

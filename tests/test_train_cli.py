@@ -86,7 +86,7 @@ def test_interrupt_writes_checkpoint(inherited):
     (["--task", "go2_jump", "--cfg", "commands.jump_distance=[a,b]"], "takes a list of 2 numbers"),
     (["--task", "go2_jump", "--cfg", "domain_rand.enabled=2"], "takes true or false"),
     (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--cfg", "rewards.weights.speed=[1,1]"],
-     "rewards.weights names 'speed', but there is no such reward term; terms: ['foot_pos', 'live'"),
+     "rewards.weights names 'speed', but there is no such reward term; terms: ['box', 'foot_pos', 'live'"),
     (["--task", "x02_jump", "--cfg", "rewards.weights.velocity=1"], "takes a list of 2, like [2.0, 2.0], not 1"),
     (["--task", "go2_jump", "--cfg", "rewards.weights.velocity.x=1"], "'weights' is a mapping"),
     (["--task", "go2_jump", "--num_envs", "4", "--device", "cpu", "--cfg", "asset.scene=go2/nope.xml"],

@@ -177,7 +177,7 @@ def run_sim2sim(runtime, cfg, episodes, seconds=10.0, domain_rand=True, seed=0, 
         fb = quat_rotate_inverse(np.repeat(qpos[:, None, 3:7], len(feet), 1), fw - qpos[:, None, 0:3])
         t = gen.targets()
         rec.update(qpos[:, 3:7], sens("com_pos"), sens("com_vel"), t.com_pos, t.com_vel, fb,
-                   runtime.ff.foot_targets(t), down, gen.command, t.state, on_box=on_box(down, fw[..., 0], terrain))
+                   runtime.ff.foot_targets(t), down, gen.command, t.state, on_box=on_box(down, fw[..., 0], terrain, foot_h))
         alive = rec.alive[:, None]
         alive_steps += rec.alive
         frac_sum += np.where(alive, frac, 0.0)

@@ -24,8 +24,9 @@ def landing_height(gen, terrain, offset_x=0.0, box_height=None):
     return ground_height(gen.p_f[:, 0] + offset_x + gen.command, terrain, box_height)
 
 
-def on_box(down, feet_x, terrain):
-    """(N,) every foot down on the box top (box-jump scene), or None on flat ground."""
+def on_box(down, feet_x, terrain, rest_height):
+    """(N,) every foot down on the box top (box-jump scene), or None on flat ground. A foot whose
+    centre is within its rest height (sphere radius) of the front face rests on the edge: not on top."""
     if terrain.box_front_x is None:
         return None
-    return (down & (feet_x >= float(terrain.box_front_x))).all(-1)
+    return (down & (feet_x >= float(terrain.box_front_x) + rest_height)).all(-1)

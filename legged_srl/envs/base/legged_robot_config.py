@@ -86,7 +86,8 @@ class LeggedRobotCfg(BaseConfig):
         # (early, late) stage weights, paper Table key_parameters; the live reward is 1 throughout;
         # a term weighted (0, 0) is off (train.py --disable_reward NAME)
         weights = {"live": (1.0, 1.0), "orientation": (2.0, 1.0), "velocity": (0.5, 1.0),
-                   "sync": (0.0, 1.0), "foot_pos": (1.0, 1.0)}
+                   "sync": (0.0, 1.0), "foot_pos": (1.0, 1.0),
+                   "box": (0.0, 0.0)}   # ours: every foot on the box top (box jump only)
         # documented switch: the late-stage weights apply from this PPO iteration on
         late_stage_iteration = 300
         # legged_gym's convention: a negative total per step is clipped at 0, else PPO learns to fall early

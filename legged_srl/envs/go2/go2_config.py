@@ -109,6 +109,10 @@ class Go2BoxJumpCfg(Go2JumpCfg):
         start_push_stiffness = 1800.0   # on the box's long stroke (0.20 m) a soft spring
         start_distance = 0.7
 
+    class rewards(Go2JumpCfg.rewards):
+        # ours: the tracking terms alone never pay for reaching the top (the curriculum stalled at 0.12-0.18 m)
+        weights = {**Go2JumpCfg.rewards.weights, "box": (2.0, 2.0)}
+
     class commands(Go2JumpCfg.commands):
         # the flat-ground distance of the box SLIP below: cut short by the box, it lands past the face
         jump_distance = (0.85, 0.85)
