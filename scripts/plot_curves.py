@@ -5,7 +5,8 @@
 Runs given in order are read as one run continued with --resume (their iteration axes follow on);
 `--label NAME=DIR[,DIR...]` plots separate methods side by side instead. Panels: mean episode
 length (with the 950 line of the paper's "training steps"), mean reward, and the measured jump
-apex and distance per jump, each against the PPO iteration.
+apex and distance per jump, each against the PPO iteration; for a box-jump run also the box
+curriculum's mean height and the share of episodes that ended on the box.
 """
 import os
 import sys
@@ -15,6 +16,7 @@ from legged_srl.eval.curves import CONVERGED_LENGTH, EPISODE_LENGTH, read_run
 
 PANELS = [(EPISODE_LENGTH, "mean episode length"), ("Train/mean_reward", "mean reward"),
           ("/jump/apex", "apex (m)"), ("/jump/distance", "distance per jump (m)")]
+BOX_PANELS = [("/terrain/box_height", "box height, curriculum mean (m)"), ("/terrain/on_box", "episodes ended on the box")]
 
 
 def main(argv=None):
@@ -34,15 +36,16 @@ def main(argv=None):
         p.error("give run directories or --label NAME=DIR")
     writable_file(args.out, p, "--out")
     try:
-        data = [(name, read_run(dirs, [tag for tag, _ in PANELS])) for name, dirs in groups]
+        data = [(name, read_run(dirs, [tag for tag, _ in PANELS + BOX_PANELS])) for name, dirs in groups]
     except ValueError as e:
         p.error(str(e))
+    panels = PANELS + [(tag, title) for tag, title in BOX_PANELS if any(c[tag][0] for _, c in data)]
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.2))
-    for ax, (tag, title) in zip(axes, PANELS):
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.2))
+    for ax, (tag, title) in zip(axes, panels):
         for name, curves in data:
             ax.plot(*curves[tag], label=name, lw=1)
         if tag == EPISODE_LENGTH:
@@ -52,7 +55,7 @@ def main(argv=None):
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(args.out, dpi=110)
-    print(f"wrote {args.out}")
+    print(f"wrote {args.out} ({len(panels)} panels)")
     return 0
 
 
