@@ -44,8 +44,9 @@ class Go2JumpCfg(LeggedRobotCfg):
         landing_lead_s = 0.08
         # the SLIP controller alone (no policy), DR on: success 0.30 at 0, 0.78 at 0.1, 0.30 at 0.2 (docs/experiments.md)
         placement_gain = 0.1
-        # the placement brakes: the SLIP controller alone jumps 0.150 m for 0.3 m open loop, 0.235 m at 1.5 (DR on)
-        distance_gain = 1.5
+        # the placement brakes: the SLIP controller alone jumps 0.150 m for 0.3 m open loop, 0.233 m at 1.75 (DR on);
+        # at 1.75 a 64-env CPU run reaches 0.262 m per jump in 500 iterations, 0.240 m at 1.5 (docs/experiments.md)
+        distance_gain = 1.75
         settle_pos = 0.001
         settle_vel = 0.05
         lean_max = 0.04
@@ -81,6 +82,10 @@ class Go2JumpCfg(LeggedRobotCfg):
 
 
 class Go2JumpCfgPPO(LeggedRobotCfgPPO):
+    class runner(LeggedRobotCfgPPO.runner):
+        # 500 on the CPU (96-step iterations, ~14.5 min on 2 cores); the GPU runs are flat from ~1400 on
+        max_iterations = 2000
+
     class algorithm(LeggedRobotCfgPPO.algorithm):
         # no entropy bonus: with it the unclipped reward's runs widened their noise 0.05 -> 0.4 of k_b,
         # where the controller falls in half of the training worlds (docs/experiments.md)
