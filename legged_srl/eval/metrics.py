@@ -8,7 +8,6 @@ import numpy as np
 from ..contact import JumpTracker
 from ..math import Arrays, quat_to_rpy
 from ..slip.fsm import FLIGHT
-from ..slip.terrain import on_box
 
 
 class EpisodeRecorder:
@@ -138,7 +137,7 @@ def record_env_step(rec, env):
     """Feed one control step of a training env (its first ``rec.n`` worlds) to ``rec``."""
     n, t = rec.n, env.targets
     c = lambda x: x[:n].detach().cpu().numpy()  # noqa: E731
-    top = on_box(env.contact, env.feet_world[..., 0], env.cfg.terrain, env.foot_radius)
+    top = env.feet_on_box()
     rec.update(c(env.base_quat), c(env.com_pos), c(env.com_vel), c(t.com_pos), c(t.com_vel), c(env.feet_base),
                c(env.ff.foot_targets(t)), c(env.contact), c(env.ff.gen.command), c(t.state),
                on_box=None if top is None else c(top), fell=c(env.reset_buf & ~env.time_out_buf))

@@ -273,7 +273,7 @@ class LeggedRobot(VecEnv):
         n = self.num_envs
         self.nan_resets += (self.nan_buf & mask).sum()
         if hasattr(self, "base_pos"):   # not before the first state
-            ended_on_box = on_box(self.contact, self.feet_world[..., 0], self.cfg.terrain, self.foot_radius)
+            ended_on_box = self.feet_on_box()
             self.log.add(mask, self.episode_sums, self.episode_steps, self.jump.summary(), self.time_out_buf,
                          ended_on_box)
             if self.box is not None:
@@ -343,9 +343,14 @@ class LeggedRobot(VecEnv):
     def _reward_sync(self):
         return -(self.q[:, self._sync_a] - self._sync_s * self.q[:, self._sync_b]).abs().sum(-1)
 
+    def feet_on_box(self):
+        """(N,) every foot down on the box top (None on flat ground): the curriculum's, the reward's and
+        evaluation's landing."""
+        return on_box(self.contact, self.feet_world[..., 0], self.cfg.terrain, self.foot_radius)
+
     def _reward_box(self):
         """1 while every foot stands on the box top (box jump): the landing the curriculum asks for."""
-        return on_box(self.contact, self.feet_world[..., 0], self.cfg.terrain, self.foot_radius).float()
+        return self.feet_on_box().float()
 
     def _reward_foot_pos(self):
         return -(self.feet_base - self.ff.foot_targets(self.targets)).norm(dim=-1).sum(-1)
